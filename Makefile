@@ -1,0 +1,46 @@
+# emfall: the two set-up commands of the README are `make demo` and `make test`.
+# Both create .venv on first use (torch==2.13.0 first: the CPU wheel on disk; an unpinned
+# torch would pull a multi-GB CUDA build), then install the package with its extras.
+
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.emfall-installed
+
+.PHONY: install demo test lint typecheck imports pytest bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet torch==2.13.0
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/emfall demo --out out/demo
+
+lint: $(STAMP)
+	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks
+
+typecheck: $(STAMP)
+	$(BIN)/mypy
+
+imports: $(STAMP)
+	$(BIN)/lint-imports
+
+pytest: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+# The whole test suite: formatting, lint, strict typing, layer contracts, tests.
+# pytest exits 5 when it collects nothing, which fails this target.
+test: lint typecheck imports pytest
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/sim.py
+	$(BIN)/python benchmarks/io.py
+
+clean:
+	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,1 @@
+"""Alert sinks and robot command adapters (planned)."""

@@ -1,0 +1,364 @@
+"""Configuration: nested frozen dataclasses, loaded from TOML.
+
+Every default lives here, once. ``configs/default.toml`` documents every key and a test keeps
+it equal to these defaults. Unknown keys are rejected with the list of allowed keys; values
+are checked in ``__post_init__`` and errors name the full dotted key::
+
+    >>> load_config_dict({"radar": {"frame_period_s": 0.01}})
+    Traceback (most recent call last):
+    ...
+    emfall.errors.ConfigError: config key 'radar.frame_period_s' must be in [0.02, 1.0]; got 0.01
+
+Add a section by adding a dataclass field; the loader, the dumper and the default-file test
+pick it up without further code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, TypeVar, get_args, get_origin, get_type_hints
+
+from emfall.errors import ConfigError
+
+__all__ = [
+    "EmfallConfig",
+    "MountConfig",
+    "RadarConfig",
+    "SerialConfig",
+    "SimConfig",
+    "SimRadarConfig",
+    "config_to_dict",
+    "config_to_toml",
+    "load_config",
+    "load_config_dict",
+]
+
+T = TypeVar("T")
+
+
+class _FieldError(ConfigError):
+    """A value error for one field; the loader prefixes the dotted key path."""
+
+    def __init__(self, key: str, message: str) -> None:
+        super().__init__(f"config key '{key}' {message}")
+        self.key = key
+        self.detail = message
+
+
+def _in_range(key: str, value: float, lo: float, hi: float) -> None:
+    if not (lo <= value <= hi):
+        raise _FieldError(key, f"must be in [{lo}, {hi}]; got {value}")
+
+
+def _positive(key: str, value: float) -> None:
+    if not value > 0:
+        raise _FieldError(key, f"must be > 0; got {value}")
+
+
+# --------------------------------------------------------------------------- radar
+
+
+@dataclass(frozen=True, slots=True)
+class MountConfig:
+    """Radar extrinsic on the robot (see ``emfall.geometry.RadarMount``)."""
+
+    #: Antenna height above the floor (m). Chest height on a Unitree G1.
+    height_m: float = 1.1
+    #: Boresight rotation about the vertical, + = toward the robot's left (deg).
+    azimuth_tilt_deg: float = 0.0
+    #: Downward tilt of the boresight, + = pointing down (deg), as TI ``sensorPosition``.
+    elevation_tilt_deg: float = 0.0
+    #: Antenna position on the robot, forward (m).
+    x_m: float = 0.05
+    #: Antenna position on the robot, left (m).
+    y_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        _in_range("height_m", self.height_m, 0.0, 4.0)
+        _in_range("azimuth_tilt_deg", self.azimuth_tilt_deg, -180.0, 180.0)
+        _in_range("elevation_tilt_deg", self.elevation_tilt_deg, -90.0, 90.0)
+
+
+@dataclass(frozen=True, slots=True)
+class RadarConfig:
+    """The radar as deployed."""
+
+    #: Firmware / output format: "3dpt" (Radar Toolbox 3D People Tracking) or "oob".
+    demo: Literal["3dpt", "oob"] = "3dpt"
+    #: Frame period (s); the ISK people-tracking chirp runs at 55 ms (18 fps).
+    frame_period_s: float = 0.055
+    mount: MountConfig = field(default_factory=MountConfig)
+
+    def __post_init__(self) -> None:
+        _in_range("frame_period_s", self.frame_period_s, 0.02, 1.0)
+
+
+@dataclass(frozen=True, slots=True)
+class SerialConfig:
+    """Live radar over two USB-UARTs (TI EVM: CLI port and data port)."""
+
+    #: CLI (configuration) port, e.g. "/dev/ttyUSB0"; empty = not set.
+    cli_port: str = ""
+    #: Data port, e.g. "/dev/ttyUSB1"; empty = not set.
+    data_port: str = ""
+    cli_baud: int = 115200
+    data_baud: int = 921600
+    #: Seconds to wait for the radar's answer to one .cfg line.
+    cli_timeout_s: float = 2.0
+    #: Read timeout of the data port (s): bounds the latency of a stop request.
+    read_timeout_s: float = 0.05
+    #: First retry delay after the data port vanished (s); doubles up to the maximum.
+    reconnect_initial_s: float = 0.25
+    #: Longest delay between reconnection attempts (s).
+    reconnect_max_s: float = 4.0
+
+    def __post_init__(self) -> None:
+        _positive("cli_baud", self.cli_baud)
+        _positive("data_baud", self.data_baud)
+        _positive("cli_timeout_s", self.cli_timeout_s)
+        _positive("read_timeout_s", self.read_timeout_s)
+        _positive("reconnect_initial_s", self.reconnect_initial_s)
+        if self.reconnect_max_s < self.reconnect_initial_s:
+            raise _FieldError(
+                "reconnect_max_s",
+                f"must be >= reconnect_initial_s ({self.reconnect_initial_s}); "
+                f"got {self.reconnect_max_s}",
+            )
+
+
+# --------------------------------------------------------------------------- simulator
+
+
+@dataclass(frozen=True, slots=True)
+class SimRadarConfig:
+    """Detection-level model of the IWR6843ISK with the 6 m people-tracking chirp.
+
+    Values from radar-facts.md §2; ``snr_reference_db`` and ``detection_threshold_db`` are
+    the two calibration knobs (set against calibration.md table A, see docs/calibration.md).
+    """
+
+    #: Range bin size (m), c / 2B.
+    range_resolution_m: float = 0.084
+    #: Largest reported range (m); false alarms pile up in the last bins.
+    max_range_m: float = 7.2
+    #: Doppler bin size (m/s).
+    doppler_resolution_mps: float = 0.093
+    #: Unambiguous radial velocity (m/s); faster scatterers wrap.
+    max_velocity_mps: float = 4.45
+    #: Half field of view in azimuth (deg).
+    azimuth_fov_deg: float = 60.0
+    #: Half field of view in elevation (deg); points beyond are clipped (fovCfg).
+    elevation_fov_deg: float = 20.0
+    #: Angular cell size used to merge detections in azimuth (deg).
+    azimuth_cell_deg: float = 14.0
+    #: Angular cell size used to merge detections in elevation (deg).
+    elevation_cell_deg: float = 28.0
+    #: Azimuth measurement noise, 1 sigma at boresight (deg).
+    azimuth_noise_deg: float = 3.0
+    #: Elevation measurement noise, 1 sigma (deg).
+    elevation_noise_deg: float = 8.0
+    #: Elevation bias that grows with range (deg per m), + = reads high.
+    elevation_bias_deg_per_m: float = 1.0
+    #: SNR (dB) of a 1 m^2 scatterer at 1 m, before fluctuation: calibration knob 1.
+    snr_reference_db: float = 40.0
+    #: CFAR-like detection threshold on per-point SNR (dB): calibration knob 2.
+    detection_threshold_db: float = 5.0
+    #: Radial speeds below this many Doppler bins are removed (static clutter removal).
+    static_removal_bins: float = 0.75
+    #: Hard cap on points per frame (firmware).
+    max_points: int = 750
+    #: Mean false-alarm points per frame in an empty room (calibration.md B).
+    false_alarms_per_frame: float = 3.45
+
+    def __post_init__(self) -> None:
+        _positive("range_resolution_m", self.range_resolution_m)
+        _positive("max_range_m", self.max_range_m)
+        _positive("doppler_resolution_mps", self.doppler_resolution_mps)
+        _positive("max_velocity_mps", self.max_velocity_mps)
+        _in_range("azimuth_fov_deg", self.azimuth_fov_deg, 1.0, 90.0)
+        _in_range("elevation_fov_deg", self.elevation_fov_deg, 1.0, 90.0)
+        _positive("azimuth_cell_deg", self.azimuth_cell_deg)
+        _positive("elevation_cell_deg", self.elevation_cell_deg)
+        _in_range("azimuth_noise_deg", self.azimuth_noise_deg, 0.0, 45.0)
+        _in_range("elevation_noise_deg", self.elevation_noise_deg, 0.0, 45.0)
+        _in_range("static_removal_bins", self.static_removal_bins, 0.0, 10.0)
+        _in_range("max_points", self.max_points, 1, 10000)
+        _in_range("false_alarms_per_frame", self.false_alarms_per_frame, 0.0, 100.0)
+
+
+@dataclass(frozen=True, slots=True)
+class SimConfig:
+    """The simulator."""
+
+    #: Seed of the simulator's random generator; the same seed gives the same frames.
+    seed: int = 0
+    radar: SimRadarConfig = field(default_factory=SimRadarConfig)
+
+
+# --------------------------------------------------------------------------- root
+
+
+@dataclass(frozen=True, slots=True)
+class EmfallConfig:
+    """The whole configuration."""
+
+    radar: RadarConfig = field(default_factory=RadarConfig)
+    serial: SerialConfig = field(default_factory=SerialConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+
+
+# --------------------------------------------------------------------------- loading
+
+
+def _type_name(tp: Any) -> str:
+    origin = get_origin(tp)
+    if origin is Literal:
+        return " | ".join(repr(a) for a in get_args(tp))
+    if origin in (typing.Union, types.UnionType):
+        return " | ".join(_type_name(a) for a in get_args(tp))
+    if origin is tuple:
+        return "array of " + _type_name(get_args(tp)[0])
+    return getattr(tp, "__name__", str(tp))
+
+
+def _coerce(key: str, value: Any, tp: Any) -> Any:
+    """Check ``value`` against the annotation ``tp``; convert int → float where needed."""
+    origin = get_origin(tp)
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ConfigError(f"config key '{key}' must be a table; got {value!r}")
+        return _build(tp, value, key + ".")
+    if origin is Literal:
+        allowed = get_args(tp)
+        if value not in allowed:
+            choices = ", ".join(repr(a) for a in allowed)
+            raise ConfigError(f"config key '{key}' must be one of {choices}; got {value!r}")
+        return value
+    if origin in (typing.Union, types.UnionType):
+        for arg in get_args(tp):
+            if arg is type(None) and value is None:
+                return None
+            try:
+                return _coerce(key, value, arg)
+            except ConfigError:
+                continue
+        raise ConfigError(f"config key '{key}' must be {_type_name(tp)}; got {value!r}")
+    if origin is tuple:
+        (item_tp, *_rest) = get_args(tp)
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"config key '{key}' must be an array; got {value!r}")
+        return tuple(_coerce(f"{key}[{i}]", v, item_tp) for i, v in enumerate(value))
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"config key '{key}' must be a number; got {value!r}")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"config key '{key}' must be an integer; got {value!r}")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"config key '{key}' must be true or false; got {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"config key '{key}' must be a string; got {value!r}")
+        return value
+    raise TypeError(f"unsupported config annotation {tp!r} for '{key}'")  # a bug, not input
+
+
+def _build(cls: type[T], data: dict[str, Any], prefix: str) -> T:
+    hints = get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]  # type: ignore[arg-type]
+    unknown = sorted(set(data) - set(names))
+    if unknown:
+        where = prefix.rstrip(".") or "top level"
+        raise ConfigError(
+            f"unknown config key '{prefix}{unknown[0]}' in {where}; allowed: {', '.join(names)}"
+        )
+    kwargs = {name: _coerce(prefix + name, data[name], hints[name]) for name in data}
+    try:
+        return cls(**kwargs)
+    except _FieldError as exc:
+        raise ConfigError(f"config key '{prefix}{exc.key}' {exc.detail}") from None
+
+
+def load_config_dict(data: dict[str, Any]) -> EmfallConfig:
+    """Build an ``EmfallConfig`` from a nested dict (missing keys take their defaults)."""
+    return _build(EmfallConfig, data, "")
+
+
+def load_config(path: str | Path | None = None) -> EmfallConfig:
+    """Load a TOML config file; ``None`` gives the defaults.
+
+    Raises
+    ------
+    ConfigError
+        When the file is missing, is not TOML, or holds an unknown key or a bad value.
+    """
+    if path is None:
+        return EmfallConfig()
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"config file {path} not found") from None
+    except OSError as exc:
+        raise ConfigError(f"config file {path} cannot be read: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"config file {path} is not valid TOML: {exc}") from None
+    try:
+        return load_config_dict(data)
+    except ConfigError as exc:
+        raise ConfigError(f"{exc} (in {path})") from None
+
+
+def config_to_dict(config: Any) -> dict[str, Any]:
+    """Nested dict of a config dataclass (tuples become lists), e.g. to write next to results."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if dataclasses.is_dataclass(value):
+            out[f.name] = config_to_dict(value)
+        elif isinstance(value, tuple):
+            out[f.name] = list(value)
+        else:
+            out[f.name] = value
+    return out
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return repr(value)
+
+
+def config_to_toml(config: Any) -> str:
+    """TOML text of a resolved config (written next to every result)."""
+    lines: list[str] = []
+
+    def emit(table: dict[str, Any], prefix: str) -> None:
+        scalars = {k: v for k, v in table.items() if not isinstance(v, dict)}
+        if scalars and prefix:
+            lines.append(f"[{prefix}]")
+        for k, v in scalars.items():
+            lines.append(f"{k} = {_toml_value(v)}")
+        if scalars:
+            lines.append("")
+        for k, v in table.items():
+            if isinstance(v, dict):
+                emit(v, f"{prefix}.{k}" if prefix else k)
+
+    emit(config_to_dict(config), "")
+    return "\n".join(lines)

@@ -1,0 +1,1 @@
+"""People-as-planner following, local planner, robot interface (planned)."""

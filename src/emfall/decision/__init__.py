@@ -1,0 +1,1 @@
+"""State abstraction, deterministic safety policy, optional LLM policy (planned)."""

@@ -1,0 +1,64 @@
+"""The emfall error hierarchy.
+
+Every subclass also subclasses the natural built-in, so callers that catch ``ValueError``
+or ``OSError`` keep working. Messages say what, where, what was expected and what came.
+The CLI turns any ``EmfallError`` into one line on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "ConfigError",
+    "DatasetError",
+    "DeviceNotConnectedError",
+    "EmfallError",
+    "FileFormatError",
+    "FrameDecodeError",
+    "RadarConfigError",
+    "RadarPortError",
+]
+
+
+class EmfallError(Exception):
+    """Base class of every expected emfall failure."""
+
+
+class ConfigError(EmfallError, ValueError):
+    """A configuration key or value is unknown or out of range."""
+
+
+class FrameDecodeError(EmfallError, ValueError):
+    """A TI UART frame is inconsistent.
+
+    Parameters
+    ----------
+    reason
+        What is wrong, e.g. ``"TLV 1020 declares 960 bytes past the frame end"``.
+    offset
+        Byte offset in the frame where the problem was found.
+    """
+
+    def __init__(self, reason: str, offset: int) -> None:
+        super().__init__(f"{reason} (at byte {offset})")
+        self.reason = reason
+        self.offset = offset
+
+
+class FileFormatError(EmfallError, ValueError):
+    """A file exists but is not in the expected format."""
+
+
+class DatasetError(EmfallError, ValueError):
+    """A dataset directory is missing files or is inconsistent with its manifest."""
+
+
+class RadarConfigError(EmfallError, ValueError):
+    """A TI ``.cfg`` file is malformed, or the radar answered a line with ``Error``."""
+
+
+class DeviceNotConnectedError(EmfallError, ConnectionError):
+    """A device was used before ``connect()`` or after it went away."""
+
+
+class RadarPortError(EmfallError, OSError):
+    """A serial port is missing, busy, or not permitted."""

@@ -1,0 +1,1 @@
+"""Metrics, split protocols, experiments and reports (planned)."""

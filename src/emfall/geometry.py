@@ -1,0 +1,176 @@
+"""Rigid transforms and frame conventions: the only place they live.
+
+Frames (ARCHITECTURE.md):
+
+- {S} sensor, TI convention: x right of boresight, y along boresight, z up, origin at the
+  antenna, before the mount tilt is applied.
+- {R} robot, ROS REP-103: x forward, y left, z up, origin on the floor under the base.
+- {W} world: fixed, z up, floor at z = 0. Odometry gives ``T_WR(t)``.
+
+``T_AB`` maps coordinates in frame {B} to frame {A}: ``p_A = T_AB @ p_B`` (paper eq. 1 writes
+the radar extrinsic as ``T_RS`` and composes ``T_RO = T_RS @ T_SO``).
+
+Spherical sensor coordinates follow TI (TLV 1020): ``x = r cos(el) sin(az)``,
+``y = r cos(el) cos(az)``, ``z = r sin(el)``: azimuth is positive toward +x (right),
+elevation positive up.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "R_RS_AXES",
+    "RadarMount",
+    "cartesian_to_spherical",
+    "invert_transform",
+    "make_transform",
+    "rot_x",
+    "rot_y",
+    "rot_z",
+    "se2_transform",
+    "spherical_to_cartesian",
+    "transform_points",
+    "transform_vectors",
+    "yaw_of",
+]
+
+F64 = NDArray[np.float64]
+
+#: Rotation from TI sensor axes to REP-103 robot axes for an untilted radar looking along
+#: the robot's +x: boresight (sensor +y) → robot +x, sensor right (+x) → robot −y.
+R_RS_AXES: F64 = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+R_RS_AXES.flags.writeable = False
+
+
+def rot_x(angle_rad: float) -> F64:
+    """Right-handed rotation about x by ``angle_rad``: ``(3, 3)``."""
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(angle_rad: float) -> F64:
+    """Right-handed rotation about y by ``angle_rad``: ``(3, 3)``."""
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(angle_rad: float) -> F64:
+    """Right-handed rotation about z by ``angle_rad``: ``(3, 3)``."""
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def make_transform(R: ArrayLike, p: ArrayLike) -> F64:
+    """Homogeneous ``(4, 4)`` transform from rotation ``R`` ``(3, 3)`` and translation ``p``."""
+    T = np.eye(4)
+    T[:3, :3] = np.asarray(R, dtype=np.float64)
+    T[:3, 3] = np.asarray(p, dtype=np.float64)
+    return T
+
+
+def invert_transform(T: ArrayLike) -> F64:
+    """Inverse of a rigid ``(4, 4)`` transform (uses ``R^T``, not a general inverse)."""
+    T = np.asarray(T, dtype=np.float64)
+    R = T[:3, :3]
+    return make_transform(R.T, -R.T @ T[:3, 3])
+
+
+def transform_points(T: ArrayLike, xyz: ArrayLike) -> F64:
+    """Apply ``T`` ``(4, 4)`` to points ``xyz`` ``(N, 3)`` (or ``(3,)``)."""
+    T = np.asarray(T, dtype=np.float64)
+    xyz = np.asarray(xyz, dtype=np.float64)
+    out: F64 = xyz @ T[:3, :3].T + T[:3, 3]
+    return out
+
+
+def transform_vectors(T: ArrayLike, v: ArrayLike) -> F64:
+    """Rotate free vectors ``v`` ``(N, 3)`` (velocities, directions) by ``T``'s rotation."""
+    T = np.asarray(T, dtype=np.float64)
+    out: F64 = np.asarray(v, dtype=np.float64) @ T[:3, :3].T
+    return out
+
+
+def se2_transform(x: float, y: float, yaw_rad: float) -> F64:
+    """``(4, 4)`` transform of a planar pose (z = 0, rotation about z)."""
+    return make_transform(rot_z(yaw_rad), [x, y, 0.0])
+
+
+def yaw_of(T: ArrayLike) -> float:
+    """Yaw (rad) of the rotation in ``T``, assuming z stays up."""
+    T = np.asarray(T, dtype=np.float64)
+    return float(np.arctan2(T[1, 0], T[0, 0]))
+
+
+def spherical_to_cartesian(
+    range_m: ArrayLike, azimuth_rad: ArrayLike, elevation_rad: ArrayLike
+) -> tuple[F64, F64, F64]:
+    """TI spherical → sensor Cartesian ``(x, y, z)`` (see the module docstring)."""
+    r = np.asarray(range_m, dtype=np.float64)
+    az = np.asarray(azimuth_rad, dtype=np.float64)
+    el = np.asarray(elevation_rad, dtype=np.float64)
+    ce = np.cos(el)
+    return r * ce * np.sin(az), r * ce * np.cos(az), r * np.sin(el)
+
+
+def cartesian_to_spherical(xyz: ArrayLike) -> tuple[F64, F64, F64]:
+    """Sensor Cartesian ``(N, 3)`` → TI ``(range_m, azimuth_rad, elevation_rad)``."""
+    xyz = np.asarray(xyz, dtype=np.float64)
+    x, y, z = xyz[..., 0], xyz[..., 1], xyz[..., 2]
+    r = np.sqrt(x * x + y * y + z * z)
+    az = np.arctan2(x, y)
+    el = np.arcsin(np.divide(z, r, out=np.zeros_like(r), where=r > 0))
+    return r, az, el
+
+
+@dataclass(frozen=True, slots=True)
+class RadarMount:
+    """Where the radar sits on the robot (or on a stand): the extrinsic ``T_RS``.
+
+    Parameters
+    ----------
+    height_m
+        Antenna height above the floor (TI ``sensorPosition`` first field).
+    azimuth_tilt_deg
+        Rotation of the boresight about the vertical axis, positive counter-clockwise seen
+        from above (toward the robot's left, right-hand rule about z up).
+    elevation_tilt_deg
+        Downward tilt of the boresight, positive = pointing down (TI ``sensorPosition``
+        convention).
+    x_m, y_m
+        Position of the antenna in the robot frame (forward, left).
+    """
+
+    height_m: float = 1.2
+    azimuth_tilt_deg: float = 0.0
+    elevation_tilt_deg: float = 0.0
+    x_m: float = 0.0
+    y_m: float = 0.0
+
+    @property
+    def R_RS(self) -> F64:
+        """``(3, 3)`` rotation sensor {S} → robot {R}.
+
+        A sensor vector is first un-tilted (rotation about sensor x by −elevation tilt, so
+        boresight points down for a positive tilt), then put in REP-103 axes, then turned
+        by the azimuth tilt about the robot's z.
+        """
+        el = np.deg2rad(self.elevation_tilt_deg)
+        az = np.deg2rad(self.azimuth_tilt_deg)
+        return rot_z(az) @ R_RS_AXES @ rot_x(-el)
+
+    @property
+    def T_RS(self) -> F64:
+        """``(4, 4)`` transform sensor {S} → robot {R} (paper eq. 1)."""
+        return make_transform(self.R_RS, [self.x_m, self.y_m, self.height_m])
+
+    def sensor_to_robot(self, xyz_s: ArrayLike) -> F64:
+        """Points ``(N, 3)`` in {S} → {R} (floor-referenced, REP-103 axes)."""
+        return transform_points(self.T_RS, xyz_s)
+
+    def robot_to_sensor(self, xyz_r: ArrayLike) -> F64:
+        """Points ``(N, 3)`` in {R} → {S}."""
+        return transform_points(invert_transform(self.T_RS), xyz_r)

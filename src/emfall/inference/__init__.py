@@ -1,0 +1,1 @@
+"""Per-frame features, MLP drop detector, three-stage rule, online FallDetector (planned)."""

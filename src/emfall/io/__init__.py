@@ -1,0 +1,1 @@
+"""Bytes and files <-> RadarFrame: TI UART codec, TI .cfg files, serial radar, recordings."""

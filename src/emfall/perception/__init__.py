@@ -1,0 +1,1 @@
+"""Clustering, EKF tracking, ego-motion compensation, ghost and non-human filters (planned)."""

@@ -1,0 +1,1 @@
+"""Radar-and-home simulator: people, pets, rooms, a detection-level IWR6843ISK model, robot."""

@@ -1,0 +1,264 @@
+"""Values that cross stage boundaries (the data contract of ARCHITECTURE.md).
+
+This module imports no stage. Every array held by these values is made read-only on
+construction; stages build new values instead of mutating the ones they receive.
+
+Coordinate frames (see ``emfall.geometry``):
+
+- {S} sensor frame, TI convention: x right of boresight, y along boresight, z up (before tilt).
+- {R} robot frame, REP-103: x forward, y left, z up, origin on the floor under the base.
+- {W} world frame: fixed, z up, floor at z = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "HEIGHT_DTYPE",
+    "POINT_DTYPE",
+    "TRACK_DTYPE",
+    "FallEvent",
+    "RadarFrame",
+    "RobotState",
+    "StepResult",
+    "Track",
+    "empty_heights",
+    "empty_points",
+    "empty_tracks",
+    "readonly",
+]
+
+#: One row per detected point, sensor frame {S}. ``doppler`` is radial, positive = moving
+#: away (TI convention). ``noise`` is NaN where the source has none (TLV 1020 carries none).
+#: ``track_id`` is -1 for unassigned points.
+POINT_DTYPE = np.dtype(
+    [
+        ("x", "<f4"),
+        ("y", "<f4"),
+        ("z", "<f4"),
+        ("doppler", "<f4"),
+        ("snr", "<f4"),
+        ("noise", "<f4"),
+        ("track_id", "<i2"),
+    ]
+)
+
+#: The radar's own tracker output (TI TLV 1010), sensor frame {S}.
+TRACK_DTYPE = np.dtype(
+    [
+        ("tid", "<u4"),
+        ("x", "<f4"),
+        ("y", "<f4"),
+        ("z", "<f4"),
+        ("vx", "<f4"),
+        ("vy", "<f4"),
+        ("vz", "<f4"),
+        ("ax", "<f4"),
+        ("ay", "<f4"),
+        ("az", "<f4"),
+        ("confidence", "<f4"),
+    ]
+)
+
+#: TI TLV 1012 rows: target id, maximum and minimum height (m).
+HEIGHT_DTYPE = np.dtype([("tid", "<u4"), ("max_z", "<f4"), ("min_z", "<f4")])
+
+
+def readonly(array: NDArray[Any]) -> NDArray[Any]:
+    """Return ``array`` (or a view of it) with the write flag cleared."""
+    view = array.view()
+    view.flags.writeable = False
+    return view
+
+
+def empty_points() -> NDArray[np.void]:
+    """A read-only zero-length ``POINT_DTYPE`` array."""
+    return readonly(np.zeros(0, dtype=POINT_DTYPE))
+
+
+def empty_tracks() -> NDArray[np.void]:
+    """A read-only zero-length ``TRACK_DTYPE`` array."""
+    return readonly(np.zeros(0, dtype=TRACK_DTYPE))
+
+
+def empty_heights() -> NDArray[np.void]:
+    """A read-only zero-length ``HEIGHT_DTYPE`` array."""
+    return readonly(np.zeros(0, dtype=HEIGHT_DTYPE))
+
+
+def _check_dtype(name: str, array: NDArray[Any], dtype: np.dtype[Any]) -> None:
+    if array.dtype != dtype:
+        raise TypeError(f"RadarFrame.{name} must have dtype {dtype.descr}; got {array.dtype.descr}")
+    if array.ndim != 1:
+        raise TypeError(f"RadarFrame.{name} must be 1-D; got shape {array.shape}")
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class RadarFrame:
+    """One radar frame as decoded from the wire, read from a file or simulated.
+
+    Parameters
+    ----------
+    frame_number
+        The radar's frame counter.
+    timestamp_s
+        Seconds on the source's monotonic clock.
+    points
+        ``(N,)`` ``POINT_DTYPE``, sensor frame {S}.
+    tracks
+        ``(M,)`` ``TRACK_DTYPE``: the radar's own tracker output (empty when absent).
+    heights
+        ``(K,)`` ``HEIGHT_DTYPE``: TI TLV 1012 rows (empty when absent).
+    presence
+        TI TLV 1021 (1 = someone inside the presence box), ``None`` when absent.
+    frame_period_s
+        Nominal frame period when known.
+    target_index
+        Raw TI TLV 1011 bytes as received in this frame (they label the PREVIOUS frame's
+        points; ``FrameStream`` copies them into the previous frame's ``track_id``).
+        ``None`` when absent.
+    platform, version
+        Header fields of the TI frame (0 when unknown, e.g. simulated frames).
+    tlv_types
+        TLV types present in the wire frame, in wire order (empty for non-TI sources).
+    """
+
+    frame_number: int
+    timestamp_s: float
+    points: NDArray[np.void] = field(default_factory=empty_points)
+    tracks: NDArray[np.void] = field(default_factory=empty_tracks)
+    heights: NDArray[np.void] = field(default_factory=empty_heights)
+    presence: int | None = None
+    frame_period_s: float | None = None
+    target_index: NDArray[np.uint8] | None = None
+    platform: int = 0
+    version: int = 0
+    tlv_types: tuple[int, ...] = ()
+
+    def __post_init__(self) -> None:
+        _check_dtype("points", self.points, POINT_DTYPE)
+        _check_dtype("tracks", self.tracks, TRACK_DTYPE)
+        _check_dtype("heights", self.heights, HEIGHT_DTYPE)
+        object.__setattr__(self, "points", readonly(self.points))
+        object.__setattr__(self, "tracks", readonly(self.tracks))
+        object.__setattr__(self, "heights", readonly(self.heights))
+        if self.target_index is not None:
+            object.__setattr__(
+                self, "target_index", readonly(np.asarray(self.target_index, dtype=np.uint8))
+            )
+
+    @property
+    def num_points(self) -> int:
+        """Number of detected points."""
+        return int(self.points.shape[0])
+
+    def with_points(self, points: NDArray[np.void]) -> RadarFrame:
+        """A copy of this frame with ``points`` replaced."""
+        return RadarFrame(
+            frame_number=self.frame_number,
+            timestamp_s=self.timestamp_s,
+            points=points,
+            tracks=self.tracks,
+            heights=self.heights,
+            presence=self.presence,
+            frame_period_s=self.frame_period_s,
+            target_index=self.target_index,
+            platform=self.platform,
+            version=self.version,
+            tlv_types=self.tlv_types,
+        )
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class RobotState:
+    """The robot's pose and planar twist at ``timestamp_s``.
+
+    Parameters
+    ----------
+    timestamp_s
+        Seconds on the odometry clock.
+    T_WR
+        ``(4, 4)`` homogeneous transform robot {R} → world {W}.
+    vx, vy
+        Planar linear velocity in the robot frame {R} (m/s).
+    wz
+        Yaw rate (rad/s).
+    """
+
+    timestamp_s: float
+    T_WR: NDArray[np.float64]
+    vx: float = 0.0
+    vy: float = 0.0
+    wz: float = 0.0
+
+    def __post_init__(self) -> None:
+        T = np.asarray(self.T_WR, dtype=np.float64)
+        if T.shape != (4, 4):
+            raise ValueError(f"RobotState.T_WR must have shape (4, 4); got {T.shape}")
+        object.__setattr__(self, "T_WR", readonly(T))
+
+
+TrackStatus = Literal["tentative", "confirmed", "coasting", "deleted"]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Track:
+    """A perception output: one tracked target in the world frame {W}.
+
+    ``state`` is ``[x, y, z, vx, vy, vz]`` (m, m/s) and ``covariance`` its ``(6, 6)``
+    covariance; ``points`` are the associated points (``POINT_DTYPE``, world frame).
+    """
+
+    track_id: int
+    state: NDArray[np.float64]
+    covariance: NDArray[np.float64]
+    points: NDArray[np.void]
+    is_human: bool
+    confidence: float
+    age_s: float
+    status: TrackStatus
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "state", readonly(np.asarray(self.state, dtype=np.float64)))
+        object.__setattr__(
+            self, "covariance", readonly(np.asarray(self.covariance, dtype=np.float64))
+        )
+        object.__setattr__(self, "points", readonly(self.points))
+
+
+FallKind = Literal["fall", "long_lie"]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class FallEvent:
+    """One fall, reported once.
+
+    ``evidence`` holds the stage values of the paper's three-stage rule (eqs. 9-11):
+    ``H_avg``, ``W_max``, ``R_h`` and the drop probability.
+    """
+
+    track_id: int
+    t_drop_s: float
+    t_confirmed_s: float
+    position: NDArray[np.float64]
+    score: float
+    evidence: dict[str, float]
+    kind: FallKind = "fall"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", readonly(np.asarray(self.position, dtype=np.float64)))
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class StepResult:
+    """What ``Pipeline.step`` returns for one frame."""
+
+    tracks: tuple[Track, ...] = ()
+    events: tuple[FallEvent, ...] = ()
+    decisions: tuple[Any, ...] = ()
+    timing_s: dict[str, float] = field(default_factory=dict)
