@@ -16,6 +16,7 @@ __all__ = [
     "FrameDecodeError",
     "RadarConfigError",
     "RadarPortError",
+    "RecordingError",
 ]
 
 
@@ -62,3 +63,7 @@ class DeviceNotConnectedError(EmfallError, ConnectionError):
 
 class RadarPortError(EmfallError, OSError):
     """A serial port is missing, busy, or not permitted."""
+
+
+class RecordingError(EmfallError, OSError):
+    """A recording file cannot be created or written (missing folder, permission, disk full)."""

@@ -28,9 +28,11 @@ __all__ = [
     "cartesian_to_spherical",
     "invert_transform",
     "make_transform",
+    "quaternion_to_rotation",
     "rot_x",
     "rot_y",
     "rot_z",
+    "rotation_to_quaternion",
     "se2_transform",
     "spherical_to_cartesian",
     "transform_points",
@@ -174,3 +176,44 @@ class RadarMount:
     def robot_to_sensor(self, xyz_r: ArrayLike) -> F64:
         """Points ``(N, 3)`` in {R} → {S}."""
         return transform_points(invert_transform(self.T_RS), xyz_r)
+
+
+def rotation_to_quaternion(R: ArrayLike) -> F64:
+    """Unit quaternion ``(4,)`` ``[x, y, z, w]`` (ROS order) of a rotation matrix ``(3, 3)``.
+
+    Uses Shepperd's method: branch on the largest of ``w, x, y, z`` so the square root is
+    taken of the largest term and stays well conditioned. The sign is fixed to ``w >= 0``.
+    """
+    M = np.asarray(R, dtype=np.float64)
+    trace = M[0, 0] + M[1, 1] + M[2, 2]
+    diag = (trace, M[0, 0], M[1, 1], M[2, 2])
+    k = int(np.argmax(diag))
+    if k == 0:
+        s = 2.0 * np.sqrt(1.0 + trace)
+        q = [(M[2, 1] - M[1, 2]) / s, (M[0, 2] - M[2, 0]) / s, (M[1, 0] - M[0, 1]) / s, s / 4]
+    elif k == 1:
+        s = 2.0 * np.sqrt(1.0 + M[0, 0] - M[1, 1] - M[2, 2])
+        q = [s / 4, (M[0, 1] + M[1, 0]) / s, (M[0, 2] + M[2, 0]) / s, (M[2, 1] - M[1, 2]) / s]
+    elif k == 2:
+        s = 2.0 * np.sqrt(1.0 + M[1, 1] - M[0, 0] - M[2, 2])
+        q = [(M[0, 1] + M[1, 0]) / s, s / 4, (M[1, 2] + M[2, 1]) / s, (M[0, 2] - M[2, 0]) / s]
+    else:
+        s = 2.0 * np.sqrt(1.0 + M[2, 2] - M[0, 0] - M[1, 1])
+        q = [(M[0, 2] + M[2, 0]) / s, (M[1, 2] + M[2, 1]) / s, s / 4, (M[1, 0] - M[0, 1]) / s]
+    out: F64 = np.asarray(q, dtype=np.float64)
+    out /= np.linalg.norm(out)
+    if out[3] < 0:
+        out = -out
+    return out
+
+
+def quaternion_to_rotation(q: ArrayLike) -> F64:
+    """Rotation matrix ``(3, 3)`` of a quaternion ``[x, y, z, w]`` (normalised first)."""
+    x, y, z, w = np.asarray(q, dtype=np.float64) / np.linalg.norm(np.asarray(q, dtype=np.float64))
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )

@@ -1,0 +1,357 @@
+"""ROS 2 message definitions and PointCloud2 / Odometry conversions for MCAP recordings.
+
+MCAP files with the ``ros2`` profile carry, for every schema, the full message definition
+in rosbag2's concatenated ``.msg`` form: the top-level definition first, then each nested
+type in a section that starts with a line of 80 ``=`` and a ``MSG: pkg/Type`` line. The
+texts below list the fields of the ROS 2 interfaces (``common_interfaces``: ``std_msgs``,
+``sensor_msgs``, ``geometry_msgs``, ``nav_msgs``; ``rcl_interfaces``: ``builtin_interfaces``)
+without their comments.
+
+PointCloud2 layout used by emfall (``/radar/points``)
+-----------------------------------------------------
+One row per point, ``height = 1``, ``width = N``, little-endian, **packed**:
+``point_step = POINT_DTYPE.itemsize = 26`` bytes, so ``data`` is exactly
+``points.tobytes()`` and no padding bytes are sent.
+
+======== ====== ========= =============================================
+field    offset datatype  meaning (sensor frame {S}, ``frame_id`` radar)
+======== ====== ========= =============================================
+x        0      FLOAT32   m, right of boresight
+y        4      FLOAT32   m, along boresight
+z        8      FLOAT32   m, up (before the mount tilt)
+doppler  12     FLOAT32   m/s radial, positive = moving away
+snr      16     FLOAT32   dB
+noise    20     FLOAT32   dB, NaN where the source has none
+track_id 24     INT16     -1 = unassigned
+======== ====== ========= =============================================
+
+``is_dense`` is true when every point has finite ``x, y, z`` (NaN ``noise`` does not make a
+point invalid). Readers (``points_from_pointcloud2``) accept any point step, field order,
+padding and byte order, and fill fields a cloud lacks (``noise`` → NaN, ``snr`` → NaN,
+``doppler`` → 0, ``track_id`` → -1).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from emfall.errors import FileFormatError
+from emfall.geometry import quaternion_to_rotation, rotation_to_quaternion
+from emfall.types import POINT_DTYPE, RobotState, readonly
+
+__all__ = [
+    "ODOMETRY",
+    "ODOMETRY_MSGDEF",
+    "POINTCLOUD2",
+    "POINTCLOUD2_MSGDEF",
+    "POINTFIELD_DATATYPES",
+    "UINT8_MULTIARRAY",
+    "UINT8_MULTIARRAY_MSGDEF",
+    "nanoseconds",
+    "odometry_message",
+    "pointcloud2_message",
+    "points_from_pointcloud2",
+    "robot_state_from_odometry",
+    "seconds_from_stamp",
+    "stamp_from_seconds",
+    "uint8_multiarray_message",
+]
+
+POINTCLOUD2 = "sensor_msgs/msg/PointCloud2"
+ODOMETRY = "nav_msgs/msg/Odometry"
+UINT8_MULTIARRAY = "std_msgs/msg/UInt8MultiArray"
+
+_SEPARATOR = "=" * 80
+
+_TIME = "int32 sec\nuint32 nanosec\n"
+_HEADER = "builtin_interfaces/Time stamp\nstring frame_id\n"
+_POINT_FIELD = (
+    "uint8 INT8    = 1\n"
+    "uint8 UINT8   = 2\n"
+    "uint8 INT16   = 3\n"
+    "uint8 UINT16  = 4\n"
+    "uint8 INT32   = 5\n"
+    "uint8 UINT32  = 6\n"
+    "uint8 FLOAT32 = 7\n"
+    "uint8 FLOAT64 = 8\n"
+    "string name\n"
+    "uint32 offset\n"
+    "uint8 datatype\n"
+    "uint32 count\n"
+)
+_POINT_CLOUD2 = (
+    "std_msgs/Header header\n"
+    "uint32 height\n"
+    "uint32 width\n"
+    "PointField[] fields\n"
+    "bool is_bigendian\n"
+    "uint32 point_step\n"
+    "uint32 row_step\n"
+    "uint8[] data\n"
+    "bool is_dense\n"
+)
+_ODOMETRY = (
+    "std_msgs/Header header\n"
+    "string child_frame_id\n"
+    "geometry_msgs/PoseWithCovariance pose\n"
+    "geometry_msgs/TwistWithCovariance twist\n"
+)
+_POSE_WITH_COVARIANCE = "Pose pose\nfloat64[36] covariance\n"
+_POSE = "Point position\nQuaternion orientation\n"
+_POINT = "float64 x\nfloat64 y\nfloat64 z\n"
+_QUATERNION = "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n"
+_TWIST_WITH_COVARIANCE = "Twist twist\nfloat64[36] covariance\n"
+_TWIST = "Vector3 linear\nVector3 angular\n"
+_VECTOR3 = "float64 x\nfloat64 y\nfloat64 z\n"
+_UINT8_MULTIARRAY = "MultiArrayLayout layout\nuint8[] data\n"
+_MULTIARRAY_LAYOUT = "MultiArrayDimension[] dim\nuint32 data_offset\n"
+_MULTIARRAY_DIMENSION = "string label\nuint32 size\nuint32 stride\n"
+
+
+def _concatenate(top: str, nested: list[tuple[str, str]]) -> str:
+    sections = [top] + [f"{_SEPARATOR}\nMSG: {name}\n{text}" for name, text in nested]
+    return "".join(s if s.endswith("\n") else s + "\n" for s in sections)
+
+
+#: ``sensor_msgs/msg/PointCloud2`` with its dependencies, concatenated as rosbag2 writes it.
+POINTCLOUD2_MSGDEF = _concatenate(
+    _POINT_CLOUD2,
+    [
+        ("std_msgs/Header", _HEADER),
+        ("builtin_interfaces/Time", _TIME),
+        ("sensor_msgs/PointField", _POINT_FIELD),
+    ],
+)
+
+#: ``nav_msgs/msg/Odometry`` with its dependencies.
+ODOMETRY_MSGDEF = _concatenate(
+    _ODOMETRY,
+    [
+        ("std_msgs/Header", _HEADER),
+        ("builtin_interfaces/Time", _TIME),
+        ("geometry_msgs/PoseWithCovariance", _POSE_WITH_COVARIANCE),
+        ("geometry_msgs/Pose", _POSE),
+        ("geometry_msgs/Point", _POINT),
+        ("geometry_msgs/Quaternion", _QUATERNION),
+        ("geometry_msgs/TwistWithCovariance", _TWIST_WITH_COVARIANCE),
+        ("geometry_msgs/Twist", _TWIST),
+        ("geometry_msgs/Vector3", _VECTOR3),
+    ],
+)
+
+#: ``std_msgs/msg/UInt8MultiArray`` (raw TI UART bytes on ``/radar/raw``).
+UINT8_MULTIARRAY_MSGDEF = _concatenate(
+    _UINT8_MULTIARRAY,
+    [
+        ("std_msgs/MultiArrayLayout", _MULTIARRAY_LAYOUT),
+        ("std_msgs/MultiArrayDimension", _MULTIARRAY_DIMENSION),
+    ],
+)
+
+#: ``sensor_msgs/PointField`` datatype codes → numpy scalar type (byte order added later).
+POINTFIELD_DATATYPES: dict[int, str] = {
+    1: "i1",
+    2: "u1",
+    3: "i2",
+    4: "u2",
+    5: "i4",
+    6: "u4",
+    7: "f4",
+    8: "f8",
+}
+_DATATYPE_CODES = {np.dtype(v).newbyteorder("<"): k for k, v in POINTFIELD_DATATYPES.items()}
+
+
+def stamp_from_seconds(timestamp_s: float) -> dict[str, int]:
+    """``builtin_interfaces/Time`` fields ``{sec, nanosec}`` for ``timestamp_s`` (s, >= 0)."""
+    total_ns = nanoseconds(timestamp_s)
+    return {"sec": total_ns // 1_000_000_000, "nanosec": total_ns % 1_000_000_000}
+
+
+def seconds_from_stamp(stamp: Any) -> float:
+    """Seconds from a decoded ``builtin_interfaces/Time`` (attributes ``sec``, ``nanosec``)."""
+    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
+
+
+def nanoseconds(timestamp_s: float) -> int:
+    """``timestamp_s`` as integer nanoseconds (MCAP log time); rejects negative or NaN."""
+    if not np.isfinite(timestamp_s) or timestamp_s < 0:
+        raise ValueError(
+            f"timestamp_s must be a finite number >= 0 for MCAP log times; got {timestamp_s}"
+        )
+    return round(timestamp_s * 1e9)
+
+
+def pointcloud2_message(
+    points: NDArray[np.void], *, timestamp_s: float, frame_id: str = "radar"
+) -> dict[str, Any]:
+    """A ``sensor_msgs/msg/PointCloud2`` (as a dict for the CDR encoder) from radar points.
+
+    Parameters
+    ----------
+    points
+        ``(N,)`` ``POINT_DTYPE`` in the sensor frame {S}.
+    timestamp_s
+        Header stamp (s).
+    frame_id
+        Header frame id; ``"radar"`` for the sensor frame.
+    """
+    if points.dtype != POINT_DTYPE:
+        raise TypeError(f"points must have dtype POINT_DTYPE; got {points.dtype.descr}")
+    step = POINT_DTYPE.itemsize
+    fields = [
+        {
+            "name": name,
+            "offset": POINT_DTYPE.fields[name][1],  # type: ignore[index]
+            "datatype": _DATATYPE_CODES[POINT_DTYPE.fields[name][0]],  # type: ignore[index]
+            "count": 1,
+        }
+        for name in POINT_DTYPE.names  # type: ignore[union-attr]
+    ]
+    xyz_finite = (
+        np.isfinite(points["x"]) & np.isfinite(points["y"]) & np.isfinite(points["z"])
+    ).all()
+    n = int(points.shape[0])
+    return {
+        "header": {"stamp": stamp_from_seconds(timestamp_s), "frame_id": frame_id},
+        "height": 1,
+        "width": n,
+        "fields": fields,
+        "is_bigendian": False,
+        "point_step": step,
+        "row_step": step * n,
+        "data": np.ascontiguousarray(points).tobytes(),
+        "is_dense": bool(xyz_finite),
+    }
+
+
+def points_from_pointcloud2(msg: Any) -> NDArray[np.void]:
+    """Radar points ``(N,)`` ``POINT_DTYPE`` from a decoded ``sensor_msgs/msg/PointCloud2``.
+
+    ``msg`` is what ``mcap_ros2``'s decoder returns (attribute access). Any field layout,
+    point step and byte order is accepted; fields missing from the cloud are filled
+    (``snr`` and ``noise`` NaN, ``doppler`` 0, ``track_id`` -1).
+
+    Raises
+    ------
+    FileFormatError
+        When ``x``, ``y`` or ``z`` is missing, a field has an unknown datatype or lies past
+        the point step, or ``data`` is shorter than ``row_step * height``.
+    """
+    order = ">" if msg.is_bigendian else "<"
+    step = int(msg.point_step)
+    n = int(msg.width) * int(msg.height)
+    names: list[str] = []
+    formats: list[str] = []
+    offsets: list[int] = []
+    for f in msg.fields:
+        if f.name not in POINT_DTYPE.names or int(f.count) != 1:  # type: ignore[operator]
+            continue
+        code = POINTFIELD_DATATYPES.get(int(f.datatype))
+        if code is None:
+            raise FileFormatError(
+                f"PointCloud2 field {f.name!r} has datatype {f.datatype}; expected 1..8"
+            )
+        if int(f.offset) + np.dtype(code).itemsize > step:
+            raise FileFormatError(
+                f"PointCloud2 field {f.name!r} at offset {f.offset} lies past point_step {step}"
+            )
+        names.append(f.name)
+        formats.append(order + code)
+        offsets.append(int(f.offset))
+    missing = {"x", "y", "z"} - set(names)
+    if missing:
+        raise FileFormatError(
+            f"PointCloud2 lacks field(s) {sorted(missing)}; got {[f.name for f in msg.fields]}"
+        )
+    data = bytes(msg.data)
+    row_step = int(msg.row_step) if int(msg.height) > 1 else step * int(msg.width)
+    if n and (len(data) < row_step * int(msg.height) or row_step < step * int(msg.width)):
+        raise FileFormatError(
+            f"PointCloud2 data has {len(data)} bytes; expected {row_step} x {msg.height} rows "
+            f"of {msg.width} points x {step} bytes"
+        )
+    out = np.zeros(n, dtype=POINT_DTYPE)
+    out["snr"] = np.nan
+    out["noise"] = np.nan
+    out["track_id"] = -1
+    if n:
+        src_dtype = np.dtype(
+            {"names": names, "formats": formats, "offsets": offsets, "itemsize": step}
+        )
+        rows = [
+            np.frombuffer(data, dtype=src_dtype, count=int(msg.width), offset=r * row_step)
+            for r in range(int(msg.height))
+        ]
+        src = rows[0] if len(rows) == 1 else np.concatenate(rows)
+        for name in names:
+            out[name] = src[name]
+    return readonly(out)
+
+
+def odometry_message(
+    state: RobotState, *, frame_id: str = "odom", child_frame_id: str = "base_link"
+) -> dict[str, Any]:
+    """A ``nav_msgs/msg/Odometry`` (dict for the CDR encoder) from a robot state.
+
+    The pose is ``T_WR`` (robot {R} in world {W}, ``frame_id``); the twist is the planar
+    twist in the robot frame (``child_frame_id``), as REP-105 / nav_msgs specify.
+    Covariances are all zero (unknown).
+    """
+    T = np.asarray(state.T_WR, dtype=np.float64)
+    q = rotation_to_quaternion(T[:3, :3])
+    zeros36 = [0.0] * 36
+    return {
+        "header": {"stamp": stamp_from_seconds(state.timestamp_s), "frame_id": frame_id},
+        "child_frame_id": child_frame_id,
+        "pose": {
+            "pose": {
+                "position": {"x": float(T[0, 3]), "y": float(T[1, 3]), "z": float(T[2, 3])},
+                "orientation": {
+                    "x": float(q[0]),
+                    "y": float(q[1]),
+                    "z": float(q[2]),
+                    "w": float(q[3]),
+                },
+            },
+            "covariance": zeros36,
+        },
+        "twist": {
+            "twist": {
+                "linear": {"x": float(state.vx), "y": float(state.vy), "z": 0.0},
+                "angular": {"x": 0.0, "y": 0.0, "z": float(state.wz)},
+            },
+            "covariance": list(zeros36),
+        },
+    }
+
+
+def robot_state_from_odometry(msg: Any) -> RobotState:
+    """The ``RobotState`` of a decoded ``nav_msgs/msg/Odometry`` (inverse of the above)."""
+    p = msg.pose.pose.position
+    o = msg.pose.pose.orientation
+    T = np.eye(4)
+    T[:3, :3] = quaternion_to_rotation([o.x, o.y, o.z, o.w])
+    T[:3, 3] = [p.x, p.y, p.z]
+    lin = msg.twist.twist.linear
+    return RobotState(
+        timestamp_s=seconds_from_stamp(msg.header.stamp),
+        T_WR=T,
+        vx=float(lin.x),
+        vy=float(lin.y),
+        wz=float(msg.twist.twist.angular.z),
+    )
+
+
+def uint8_multiarray_message(data: bytes) -> dict[str, Any]:
+    """A ``std_msgs/msg/UInt8MultiArray`` holding ``data`` as one dimension ``"bytes"``."""
+    return {
+        "layout": {
+            "dim": [{"label": "bytes", "size": len(data), "stride": len(data)}],
+            "data_offset": 0,
+        },
+        "data": bytes(data),
+    }
