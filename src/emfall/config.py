@@ -174,6 +174,36 @@ class SimRadarConfig:
     max_points: int = 750
     #: Mean false-alarm points per frame in an empty room (calibration.md B).
     false_alarms_per_frame: float = 3.45
+    #: Mean false-alarm points per frame while a person or pet is in view (calibration.md A:
+    #: about 0.15 leakage points per frame walking or sitting, 0.2 stray points beyond 1 m).
+    false_alarms_active_per_frame: float = 0.3
+    #: Share of false alarms at the leakage range; the rest sit in the last range bins.
+    false_alarm_leakage_share: float = 0.5
+    #: Range of the near-radar leakage false alarms (m), calibration.md B.
+    leakage_range_m: float = 0.25
+    #: Median SNR excess of a false alarm over the detection threshold (dB), calibration.md B.
+    false_alarm_snr_excess_db: float = 0.3
+    #: Detections kept per range x Doppler x azimuth x elevation cell (strongest first).
+    detections_per_cell: int = 1
+    #: Range measurement noise, 1 sigma, in range bins (added to the bin centre).
+    range_noise_bins: float = 0.2
+    #: Two-way antenna-pattern loss at the edge of each field of view (dB), quadratic in angle.
+    fov_edge_loss_db: float = 3.0
+    #: Fill the per-point noise field (out-of-box demo, TLV 7); false = NaN (3DPT TLV 1020).
+    report_noise: bool = False
+    #: Noise floor reported per point when report_noise is true (dB), calibration.md F.
+    noise_floor_db: float = 37.0
+    #: Extra loss of every multipath ghost (dB): rough surfaces, off-specular spread.
+    ghost_extra_loss_db: float = 2.0
+    #: Furniture faces with reflectivity at least this large make ghosts (walls, floor always).
+    ghost_min_reflectivity: float = 0.5
+    #: Spacing of the static clutter scatterers sampled on walls and furniture faces (m).
+    clutter_spacing_m: float = 0.4
+    #: Diffuse backscatter of a painted surface at normal incidence (dB m^2 per m^2).
+    clutter_rcs_db_per_m2: float = -12.0
+    #: Mean number of static clutter scatterers per frame that leak through clutter removal
+    #: with a residual Doppler of one or two bins (vibration, curtains) on a fixed radar.
+    clutter_residue_per_frame: float = 0.03
 
     def __post_init__(self) -> None:
         _positive("range_resolution_m", self.range_resolution_m)
@@ -189,6 +219,26 @@ class SimRadarConfig:
         _in_range("static_removal_bins", self.static_removal_bins, 0.0, 10.0)
         _in_range("max_points", self.max_points, 1, 10000)
         _in_range("false_alarms_per_frame", self.false_alarms_per_frame, 0.0, 100.0)
+        _in_range(
+            "false_alarms_active_per_frame", self.false_alarms_active_per_frame, 0.0, 100.0
+        )
+        _in_range("false_alarm_leakage_share", self.false_alarm_leakage_share, 0.0, 1.0)
+        _in_range("leakage_range_m", self.leakage_range_m, 0.0, 2.0)
+        _in_range("false_alarm_snr_excess_db", self.false_alarm_snr_excess_db, 0.0, 30.0)
+        _in_range("detections_per_cell", self.detections_per_cell, 1, 16)
+        _in_range("range_noise_bins", self.range_noise_bins, 0.0, 5.0)
+        _in_range("fov_edge_loss_db", self.fov_edge_loss_db, 0.0, 30.0)
+        _in_range("noise_floor_db", self.noise_floor_db, -50.0, 150.0)
+        _in_range("ghost_extra_loss_db", self.ghost_extra_loss_db, 0.0, 60.0)
+        _in_range("ghost_min_reflectivity", self.ghost_min_reflectivity, 0.0, 1.0)
+        _in_range("clutter_spacing_m", self.clutter_spacing_m, 0.05, 5.0)
+        _in_range("clutter_rcs_db_per_m2", self.clutter_rcs_db_per_m2, -80.0, 20.0)
+        _in_range("clutter_residue_per_frame", self.clutter_residue_per_frame, 0.0, 1000.0)
+        if self.max_range_m <= self.leakage_range_m:
+            raise _FieldError(
+                "max_range_m",
+                f"must be > leakage_range_m ({self.leakage_range_m}); got {self.max_range_m}",
+            )
 
 
 @dataclass(frozen=True, slots=True)
