@@ -22,12 +22,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from emfall.types import POINT_DTYPE, TRACK_DTYPE
+
 __all__ = [
     "R_RS_AXES",
     "RadarMount",
     "cartesian_to_spherical",
     "invert_transform",
     "make_transform",
+    "points_to_robot",
     "quaternion_to_rotation",
     "rot_x",
     "rot_y",
@@ -35,6 +38,7 @@ __all__ = [
     "rotation_to_quaternion",
     "se2_transform",
     "spherical_to_cartesian",
+    "tracks_to_robot",
     "transform_points",
     "transform_vectors",
     "yaw_of",
@@ -152,6 +156,29 @@ class RadarMount:
     x_m: float = 0.0
     y_m: float = 0.0
 
+    @classmethod
+    def from_ti_sensor_position(
+        cls, height_m: float, az_tilt_deg: float, el_tilt_deg: float
+    ) -> RadarMount:
+        """The mount for TI's ``sensorPosition <height> <azimuthTilt> <elevationTilt>``.
+
+        TI's azimuth tilt has the opposite sign to ``azimuth_tilt_deg`` here: TI's gtrack
+        header documents ``GTRACK_sensorOrientation.azimTilt`` as "negative left, positive
+        right" (``labs/common/src/alg/gtrack/gtrack.h``, mmWave Industrial Toolbox 4.7), and
+        the people-tracking visualizer's ``eulerRot`` (``graph_utilities.py``) maps sensor
+        to world with ``[[cA, cE·sA, sE·sA], [−sA, cE·cA, sE·cA], [0, −sE, cE]]``, which
+        sends the boresight ``(0, 1, 0)`` to ``(cE·sA, cE·cA, −sE)``: positive ``A`` turns it
+        toward +x, the right, clockwise seen from above. That matrix equals
+        ``rot_z(−A) @ rot_x(−E)`` in TI axes, so TI ``(A, E)`` is
+        ``RadarMount(azimuth_tilt_deg=−A, elevation_tilt_deg=E)``; the elevation signs agree
+        (+ = down). The visualizer then adds the height to z, as ``T_RS`` does.
+        """
+        return cls(
+            height_m=float(height_m),
+            azimuth_tilt_deg=0.0 - float(az_tilt_deg),
+            elevation_tilt_deg=float(el_tilt_deg),
+        )
+
     @property
     def R_RS(self) -> F64:
         """``(3, 3)`` rotation sensor {S} → robot {R}.
@@ -217,3 +244,70 @@ def quaternion_to_rotation(q: ArrayLike) -> F64:
             [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
         ]
     )
+
+
+def _checked(array: NDArray[np.void], dtype: np.dtype[np.void], what: str) -> NDArray[np.void]:
+    array = np.asarray(array)
+    if array.dtype != dtype:
+        raise TypeError(f"{what} must have dtype {dtype.descr}; got {array.dtype.descr}")
+    if array.ndim != 1:
+        raise TypeError(f"{what} must be 1-D; got shape {array.shape}")
+    return array
+
+
+def points_to_robot(points: NDArray[np.void], mount: RadarMount) -> NDArray[np.void]:
+    """Sensor-frame points → robot frame {R} (floor-referenced, REP-103 axes).
+
+    Parameters
+    ----------
+    points
+        ``(N,)`` ``POINT_DTYPE`` in the sensor frame {S} (as decoded from the radar).
+    mount
+        The radar extrinsic.
+
+    Returns
+    -------
+    ``(N,)`` ``POINT_DTYPE``, a new array: ``x, y, z`` transformed by ``T_RS`` (computed in
+    float64); ``doppler`` (still radial to the antenna), ``snr``, ``noise`` and ``track_id``
+    copied unchanged. The input is not modified.
+    """
+    points = _checked(points, POINT_DTYPE, "points")
+    out = points.copy()
+    if points.shape[0]:
+        xyz = np.stack([points["x"], points["y"], points["z"]], axis=-1).astype(np.float64)
+        moved = transform_points(mount.T_RS, xyz)
+        out["x"], out["y"], out["z"] = moved[:, 0], moved[:, 1], moved[:, 2]
+    return out
+
+
+def tracks_to_robot(tracks: NDArray[np.void], mount: RadarMount) -> NDArray[np.void]:
+    """TI tracks (TLV 1010, sensor frame) → robot frame {R}.
+
+    Parameters
+    ----------
+    tracks
+        ``(M,)`` ``TRACK_DTYPE`` in the sensor frame {S}, before tilt and height (radar-facts
+        §1.3).
+    mount
+        The radar extrinsic.
+
+    Returns
+    -------
+    ``(M,)`` ``TRACK_DTYPE``, a new array: positions transformed like points by ``T_RS``;
+    velocities and accelerations rotated by ``R_RS`` (free vectors, no translation);
+    ``tid`` and ``confidence`` copied.
+    """
+    tracks = _checked(tracks, TRACK_DTYPE, "tracks")
+    out = tracks.copy()
+    if tracks.shape[0]:
+        T = mount.T_RS
+        for names, fn in (
+            (("x", "y", "z"), transform_points),
+            (("vx", "vy", "vz"), transform_vectors),
+            (("ax", "ay", "az"), transform_vectors),
+        ):
+            v = np.stack([tracks[n] for n in names], axis=-1).astype(np.float64)
+            moved = fn(T, v)
+            for i, n in enumerate(names):
+                out[n] = moved[:, i]
+    return out
