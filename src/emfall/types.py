@@ -12,7 +12,7 @@ Coordinate frames (see ``emfall.geometry``):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -126,6 +126,18 @@ class RadarFrame:
         Header fields of the TI frame (0 when unknown, e.g. simulated frames).
     tlv_types
         TLV types present in the wire frame, in wire order (empty for non-TI sources).
+    range_profile, noise_profile
+        TI out-of-box TLVs 2 and 3: ``(numRangeBins,)`` uint16, Q9 sum of log2 magnitudes
+        (dB ≈ v / 512 × 6.02, see ``emfall.io.ti.profile_db``). ``None`` when absent.
+    stats
+        TI TLV 6: ``(1,)`` structured array ``emfall.io.ti.wire.STATS_DTYPE``, or ``None``.
+    temperature
+        TI TLV 9: ``(1,)`` structured array ``emfall.io.ti.wire.TEMPERATURE_WIRE_DTYPE``
+        (valid flag, report time, 10 sensor temperatures in °C), or ``None``.
+    time_cpu_cycles, subframe_number
+        Further TI header fields (0 when unknown).
+    unknown_tlvs
+        Number of TLVs in the wire frame that the decoder skipped (unknown or undecoded types).
     """
 
     frame_number: int
@@ -139,6 +151,13 @@ class RadarFrame:
     platform: int = 0
     version: int = 0
     tlv_types: tuple[int, ...] = ()
+    range_profile: NDArray[np.uint16] | None = None
+    noise_profile: NDArray[np.uint16] | None = None
+    stats: NDArray[np.void] | None = None
+    temperature: NDArray[np.void] | None = None
+    time_cpu_cycles: int = 0
+    subframe_number: int = 0
+    unknown_tlvs: int = 0
 
     def __post_init__(self) -> None:
         _check_dtype("points", self.points, POINT_DTYPE)
@@ -151,6 +170,10 @@ class RadarFrame:
             object.__setattr__(
                 self, "target_index", readonly(np.asarray(self.target_index, dtype=np.uint8))
             )
+        for name in ("range_profile", "noise_profile", "stats", "temperature"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, readonly(value))
 
     @property
     def num_points(self) -> int:
@@ -159,19 +182,7 @@ class RadarFrame:
 
     def with_points(self, points: NDArray[np.void]) -> RadarFrame:
         """A copy of this frame with ``points`` replaced."""
-        return RadarFrame(
-            frame_number=self.frame_number,
-            timestamp_s=self.timestamp_s,
-            points=points,
-            tracks=self.tracks,
-            heights=self.heights,
-            presence=self.presence,
-            frame_period_s=self.frame_period_s,
-            target_index=self.target_index,
-            platform=self.platform,
-            version=self.version,
-            tlv_types=self.tlv_types,
-        )
+        return replace(self, points=points)
 
 
 @dataclass(frozen=True, slots=True, eq=False)

@@ -1,0 +1,246 @@
+"""Frame a TI UART byte stream: find magic words, validate, decode, recover from corruption.
+
+``FrameStream.feed`` takes chunks of any size (a serial read, a file block) and returns the
+frames they complete. Bad bytes never raise: a candidate frame that fails validation is
+counted in ``frames_bad`` and the search resumes one byte after its magic word, so a valid
+frame hidden behind garbage (even behind a fake header) is still found. Every byte that is
+not part of a decoded frame is counted in ``bytes_dropped``.
+
+Memory is bounded: without a magic word only the last 7 bytes (a possible magic prefix) are
+kept, and a header declaring more than ``max_frame_bytes`` is treated as corruption. After
+``feed`` returns, at most ``max_frame_bytes`` bytes stay buffered.
+
+TLV 1011 (and legacy TLV 8) labels the points of the PREVIOUS frame. As TI's visualizer does,
+the stream copies those labels into the previous frame's ``points["track_id"]`` (ids 0..249;
+the special values 250..255 — ghost, weak SNR, outside the box, unassigned — become -1; the raw
+bytes stay in the carrying frame's ``target_index``). This needs one frame of latency on
+people-tracking streams: each such frame is held until the next one arrives (or ``flush()``).
+Out-of-box streams (TLV 1 / 7) are released at once. Labels are attached only when the frames
+are consecutive and the label count equals the point count; otherwise ``index_mismatches``
+is incremented and the points stay unlabelled.
+
+Timestamps: with ``clock`` each frame gets ``clock()`` at the moment its last byte arrived;
+with ``frame_period_s`` (and no clock) frame k gets ``start_s + period × (frame-number steps)``
+(deterministic, for replaying files); with neither, ``time.monotonic()``.
+"""
+
+from __future__ import annotations
+
+import struct
+import time
+from collections.abc import Callable
+from typing import Final
+
+import numpy as np
+
+from emfall.errors import FrameDecodeError
+from emfall.io.ti import wire
+from emfall.io.ti.decode import BytesLike, Layout, decode_frame, detect_layout
+from emfall.types import RadarFrame
+
+__all__ = ["FrameStream"]
+
+_U32: Final = struct.Struct("<I")
+_MIN_FRAME_BYTES: Final[int] = wire.HEADER_XWR14XX_SIZE
+_OOB_TLVS: Final = frozenset({wire.TLV_DETECTED_POINTS, wire.TLV_SIDE_INFO})
+
+
+class FrameStream:
+    """Turn TI UART bytes into :class:`~emfall.types.RadarFrame` values.
+
+    Parameters
+    ----------
+    layout
+        Header layout passed to :func:`~emfall.io.ti.decode_frame`; ``"auto"`` (default)
+        accepts SDK 3.x, xWR1443 and legacy people-counting frames on the same stream.
+    clock
+        Called once per completed frame for ``timestamp_s`` (e.g. ``time.monotonic``).
+    frame_period_s
+        Nominal frame period; stored on every frame, and used for timestamps when there is
+        no ``clock``.
+    start_s
+        Timestamp of the first frame when timestamps come from ``frame_period_s``.
+    max_frame_bytes
+        Largest ``totalPacketLen`` accepted; bigger declarations count as corruption.
+    attach_target_index
+        Copy TLV 1011 labels into the previous frame's ``track_id`` (one frame latency on
+        people-tracking streams). ``False`` releases every frame at once.
+
+    Attributes
+    ----------
+    bytes_dropped
+        Bytes that were not part of any decoded frame.
+    frames_bad
+        Candidate frames (a magic word) that failed validation.
+    frames_decoded
+        Frames decoded (including the one held back, if any).
+    tlvs_skipped
+        Unknown / undecoded TLVs skipped inside decoded frames.
+    index_mismatches
+        TLV 1011 label sets that could not be attached (count or frame-number mismatch).
+    last_error
+        The most recent ``FrameDecodeError`` (``None`` before any).
+    """
+
+    def __init__(
+        self,
+        *,
+        layout: Layout = "auto",
+        clock: Callable[[], float] | None = None,
+        frame_period_s: float | None = None,
+        start_s: float = 0.0,
+        max_frame_bytes: int = wire.MAX_FRAME_BYTES,
+        attach_target_index: bool = True,
+    ) -> None:
+        if max_frame_bytes < 64:
+            raise ValueError(f"max_frame_bytes must be >= 64; got {max_frame_bytes}")
+        if frame_period_s is not None and not frame_period_s > 0:
+            raise ValueError(f"frame_period_s must be > 0; got {frame_period_s}")
+        self._layout: Layout = layout
+        self._clock = clock
+        self._frame_period_s = frame_period_s
+        self._max = max_frame_bytes
+        self._attach = attach_target_index
+        self._buf = bytearray()
+        self._held: RadarFrame | None = None
+        self._tracking = False
+        self._start_s = start_s
+        self._steps = 0
+        self._last_frame_number: int | None = None
+        self.bytes_dropped = 0
+        self.frames_bad = 0
+        self.frames_decoded = 0
+        self.tlvs_skipped = 0
+        self.index_mismatches = 0
+        self.last_error: FrameDecodeError | None = None
+
+    @property
+    def buffered_bytes(self) -> int:
+        """Bytes waiting for the rest of their frame (bounded by ``max_frame_bytes``)."""
+        return len(self._buf)
+
+    @property
+    def held_frame(self) -> RadarFrame | None:
+        """The frame waiting for the next frame's TLV 1011, if any."""
+        return self._held
+
+    def feed(self, chunk: BytesLike) -> list[RadarFrame]:
+        """Add bytes; return the frames they complete, in stream order. Never raises on data."""
+        buf = self._buf
+        buf += chunk
+        out: list[RadarFrame] = []
+        n = len(buf)
+        pos = 0
+        magic = wire.MAGIC
+        while True:
+            start = buf.find(magic, pos)
+            if start < 0:
+                keep = min(len(magic) - 1, n - pos)
+                self.bytes_dropped += n - pos - keep
+                pos = n - keep
+                break
+            self.bytes_dropped += start - pos
+            pos = start
+            if n - start < 16:
+                break
+            total = _U32.unpack_from(buf, start + 12)[0]
+            if total < _MIN_FRAME_BYTES or total > self._max:
+                self._reject(
+                    FrameDecodeError(
+                        f"totalPacketLen {total} outside {_MIN_FRAME_BYTES}..{self._max}", 12
+                    )
+                )
+                pos = start + 1
+                continue
+            if n - start < total:
+                break
+            data = bytes(buf[start : start + total])
+            try:
+                frame, layout = self._decode(data)
+            except FrameDecodeError as error:
+                self._reject(error)
+                pos = start + 1
+                continue
+            pos = start + total
+            self._release(frame, layout, out)
+        del buf[:pos]
+        return out
+
+    def flush(self) -> list[RadarFrame]:
+        """Release the frame held back for TLV 1011 (call at the end of a stream).
+
+        Bytes of an incomplete frame stay buffered; they are not frames yet.
+        """
+        held, self._held = self._held, None
+        return [] if held is None else [held]
+
+    # -- internals -------------------------------------------------------------------------
+
+    def _reject(self, error: FrameDecodeError) -> None:
+        self.frames_bad += 1
+        self.bytes_dropped += 1
+        self.last_error = error
+
+    def _period_steps(self, frame_number: int) -> int:
+        """Frame-number steps since the first frame (committed once the frame decoded)."""
+        last = self._last_frame_number
+        if last is None:
+            return 0
+        step = (frame_number - last) & 0xFFFFFFFF
+        # A radar restart or a wild jump advances one period: time never goes back.
+        return self._steps + (step if 1 <= step <= 10_000 else 1)
+
+    def _decode(self, data: bytes) -> tuple[RadarFrame, str]:
+        layout = detect_layout(data) if self._layout == "auto" else self._layout
+        frame_number = _U32.unpack_from(data, 20)[0]
+        steps = self._period_steps(frame_number)
+        if self._clock is not None:
+            t = self._clock()
+        elif self._frame_period_s is not None:
+            t = self._start_s + self._frame_period_s * steps
+        else:
+            t = time.monotonic()
+        frame = decode_frame(
+            data, timestamp_s=t, frame_period_s=self._frame_period_s, layout=layout
+        )
+        self._steps = steps
+        self._last_frame_number = frame_number
+        self.frames_decoded += 1
+        self.tlvs_skipped += frame.unknown_tlvs
+        return frame, layout
+
+    def _release(self, frame: RadarFrame, layout: str, out: list[RadarFrame]) -> None:
+        if not self._attach:
+            out.append(frame)
+            return
+        types = frame.tlv_types
+        if layout == "legacy" or not wire.TRACKING_TLVS.isdisjoint(types):
+            self._tracking = True
+        elif not _OOB_TLVS.isdisjoint(types):
+            self._tracking = False
+        held = self._held
+        if not self._tracking:
+            if held is not None:
+                out.append(held)
+                self._held = None
+            out.append(frame)
+            return
+        if held is not None:
+            out.append(self._label(held, frame))
+        self._held = frame
+
+    def _label(self, prev: RadarFrame, nxt: RadarFrame) -> RadarFrame:
+        index = nxt.target_index
+        if index is None:
+            return prev
+        consecutive = ((nxt.frame_number - prev.frame_number) & 0xFFFFFFFF) == 1
+        if not consecutive or index.shape[0] != prev.num_points:
+            self.index_mismatches += 1
+            return prev
+        if not prev.num_points:
+            return prev
+        points = prev.points.copy()
+        track_id = index.astype(np.int16)
+        track_id[index >= wire.TARGET_INDEX_FIRST_SPECIAL] = -1
+        points["track_id"] = track_id
+        return prev.with_points(points)
