@@ -41,6 +41,7 @@ from emfall.types import RadarFrame
 __all__ = ["FrameStream"]
 
 _U32: Final = struct.Struct("<I")
+_TLV: Final = struct.Struct("<II")
 _MIN_FRAME_BYTES: Final[int] = wire.HEADER_XWR14XX_SIZE
 _OOB_TLVS: Final = frozenset({wire.TLV_DETECTED_POINTS, wire.TLV_SIDE_INFO})
 
@@ -153,7 +154,12 @@ class FrameStream:
                 pos = start + 1
                 continue
             if n - start < total:
-                break
+                early = self._check_partial(buf, start, n, total)
+                if early is None:
+                    break
+                self._reject(early)
+                pos = start + 1
+                continue
             data = bytes(buf[start : start + total])
             try:
                 frame, layout = self._decode(data)
@@ -175,6 +181,49 @@ class FrameStream:
         return [] if held is None else [held]
 
     # -- internals -------------------------------------------------------------------------
+
+    def _check_partial(
+        self, buf: bytearray, start: int, n: int, total: int
+    ) -> FrameDecodeError | None:
+        """Validate the part of an incomplete frame that has arrived.
+
+        Rejecting a fake header early (garbage that happens to hold the magic word) means the
+        real frame behind it comes out as soon as it is complete, instead of after
+        ``totalPacketLen`` bytes of waiting.
+        """
+        if n - start < wire.LEGACY_HEADER_SIZE:
+            return None
+        head = bytes(buf[start : start + wire.LEGACY_HEADER_SIZE])
+        layout = detect_layout(head) if self._layout == "auto" else self._layout
+        if layout == "legacy":
+            num_tlvs = struct.unpack_from("<H", head, 44)[0]
+            header_size = wire.LEGACY_HEADER_SIZE
+            includes_header = True
+        else:
+            if total % wire.PACKET_ALIGN:
+                return FrameDecodeError(
+                    f"totalPacketLen {total} is not a multiple of {wire.PACKET_ALIGN}", 12
+                )
+            num_tlvs = _U32.unpack_from(head, 32)[0]
+            header_size = wire.HEADER_XWR14XX_SIZE if layout == "xwr14xx" else wire.HEADER_SIZE
+            includes_header = False
+        if header_size + wire.TLV_HEADER_SIZE * num_tlvs > total:
+            return FrameDecodeError(
+                f"{num_tlvs} TLV headers do not fit in totalPacketLen {total}", 32
+            )
+        pos = start + header_size
+        end = start + total
+        for _ in range(num_tlvs):
+            if pos + wire.TLV_HEADER_SIZE > n:
+                return None
+            tlv_type, length = _TLV.unpack_from(buf, pos)
+            size = length if includes_header else wire.TLV_HEADER_SIZE + length
+            if size < wire.TLV_HEADER_SIZE or pos + size > end:
+                return FrameDecodeError(
+                    f"TLV {tlv_type} declares {length} bytes past the frame end", pos - start + 8
+                )
+            pos += size
+        return None
 
     def _reject(self, error: FrameDecodeError) -> None:
         self.frames_bad += 1
