@@ -44,8 +44,9 @@ from typing import IO, Any, Literal
 import numpy as np
 from mcap.decoder import DecoderFactory as McapDecoderFactory
 from mcap.exceptions import McapError
-from mcap.reader import make_reader
+from mcap.reader import McapReader, NonSeekingReader, make_reader
 from mcap.records import Schema
+from mcap.summary import Summary
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 from emfall.errors import FileFormatError
@@ -183,7 +184,7 @@ def _looks_like_gtrack(head: bytes, file_size: int) -> bool:
                 return False
             off += 8 + length
             if off > file_size:
-                return False
+                return frames > 0  # truncated: the full parse reports where
         frames += 1
     return frames > 0 and (off == file_size or off >= len(head) or frames >= 64)
 
@@ -429,12 +430,18 @@ class _JsonDecoderFactory(McapDecoderFactory):
         return json.loads if message_encoding == "json" else None
 
 
-def _mcap_topics(path: Path) -> set[str]:
+def _summary(path: Path) -> Summary | None:
+    """The MCAP summary, or ``None`` when the file has none or its end is damaged."""
     with _open(path) as f:
         try:
-            summary = make_reader(f).get_summary()
-        except (McapError, struct.error, EOFError, ValueError) as exc:
-            raise FileFormatError(f"{path} is not a readable MCAP file: {exc}") from exc
+            summary: Summary | None = make_reader(f).get_summary()
+        except (McapError, struct.error, EOFError, ValueError):
+            return None
+    return summary
+
+
+def _mcap_topics(path: Path) -> set[str]:
+    summary = _summary(path)
     if summary is not None:
         return {ch.topic for ch in summary.channels.values()}
     return {m.topic for m in _iter_messages(path, None, on_truncated=None)}
@@ -443,11 +450,7 @@ def _mcap_topics(path: Path) -> set[str]:
 def mcap_topic_counts(path: str | Path) -> dict[str, int]:
     """Topic → message count of an MCAP file (from its summary; by reading when it has none)."""
     path = Path(path)
-    with _open(path) as f:
-        try:
-            summary = make_reader(f).get_summary()
-        except (McapError, struct.error, EOFError, ValueError) as exc:
-            raise FileFormatError(f"{path} is not a readable MCAP file: {exc}") from exc
+    summary = _summary(path)
     if summary is not None and summary.statistics is not None:
         counts = summary.statistics.channel_message_counts
         out: dict[str, int] = {}
@@ -488,14 +491,21 @@ def _iter_messages(
 ) -> Iterator[RecordedMessage]:
     factories = [Ros2DecoderFactory(), _JsonDecoderFactory()]
     seen = 0
+    indexed = _summary(path) is not None
     with _open(path) as f:
         if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
             raise FileFormatError(f"{path} is not an MCAP file (no MCAP magic at byte 0)")
         f.seek(0)
         try:
-            reader = make_reader(f, decoder_factories=factories)
+            # Without a summary (a killed recorder, a cut file) read the stream in write
+            # order: sorting by log time would need the whole, damaged, data section first.
+            reader: McapReader = (
+                make_reader(f, decoder_factories=factories)
+                if indexed
+                else NonSeekingReader(f, decoder_factories=factories)
+            )
             for schema, channel, message, value in reader.iter_decoded_messages(
-                topics=list(topics) if topics is not None else None, log_time_order=True
+                topics=list(topics) if topics is not None else None, log_time_order=indexed
             ):
                 seen += 1
                 yield RecordedMessage(
