@@ -273,3 +273,15 @@ def test_cfg_needs_a_cli_port_and_a_data_port_is_required() -> None:
         SerialRadar(None, "/dev/ttyUSB1", cfg=CFG)
     with pytest.raises(RadarPortError, match="no data port given"):
         SerialRadar("/dev/ttyUSB0", None)
+
+
+def test_people_tracking_frame_held_for_its_labels_is_released_at_stop(fake: FakeRadar) -> None:
+    got: list[tuple[int, bytes]] = []
+    with SerialRadar(None, fake.data_path, serial_config=FAST) as radar, Watchdog(radar):
+        fake.send(frame_bytes(1, demo="3dpt") + frame_bytes(2, demo="3dpt"))
+        for chunk in radar.chunks():
+            got.extend((f.frame_number, chunk.data) for f in chunk.frames)
+            if chunk.frames:
+                radar.stop()  # frame 2 is still held; the loop releases it before ending
+    assert [n for n, _ in got] == [1, 2]
+    assert got[1][1] == b""  # released by the final flush, no new bytes

@@ -23,6 +23,10 @@ configuration when it has one (an unplugged EVM loses power and its configuratio
 carries on. Each outage is logged, appended to ``gaps`` as a :class:`DataGap` and passed to
 ``on_gap``. ``stop()`` (thread-safe) ends the iteration within about one read timeout.
 
+People-tracking frames come one frame late (``FrameStream`` holds each one until the next
+frame's TLV 1011 labels its points). After ``stop()`` the iterator yields the held frame in a
+last chunk before it ends, so keep iterating rather than ``break`` to get it.
+
 This module is ``emfall.io.serial``; pyserial is imported inside functions as the absolute
 ``serial`` package, so the two never shadow each other.
 """
@@ -138,7 +142,9 @@ class RawChunk:
         ``clock()`` right after the read returned (s).
     data
         The bytes exactly as read (may hold partial frames and garbage): what to record on
-        ``/radar/raw`` so a replay through ``FrameStream`` gives the same frames.
+        ``/radar/raw`` so a replay through ``FrameStream`` gives the same frames. Empty for a
+        chunk that only releases frames held back by ``FrameStream`` (at the end of the
+        loop, or when the data port is lost).
     frames
         The frames these bytes completed, in stream order (people-tracking frames come one
         frame late, see ``FrameStream``).
@@ -240,6 +246,7 @@ class SerialRadar:
         self._stream: FrameSource | None = None
         self._connected = False
         self._gap_start = 0.0
+        self._released: tuple[RadarFrame, ...] = ()
         self._gap_reason = ""
         self._dropped_before = 0
         self._bad_before = 0
@@ -431,12 +438,18 @@ class SerialRadar:
         if not self._connected:
             raise DeviceNotConnectedError("SerialRadar.chunks() before connect()")
         while not self._stop.is_set():
+            if self._released:
+                released, self._released = self._released, ()
+                yield RawChunk(self.clock(), b"", released)
             if self._data is None:
                 self._reconnect()
                 continue
             chunk = self._read_chunk(self._data)
             if chunk is not None:
                 yield chunk
+        if self._released:
+            released, self._released = self._released, ()
+            yield RawChunk(self.clock(), b"", released)
         # Frames held back for TLV 1011 are released when the loop ends.
         if self._stream is not None:
             rest = tuple(self._stream.flush())
@@ -478,8 +491,9 @@ class SerialRadar:
         port, self._data = self._data, None
         _close_quietly(port)
         if self._stream is not None:
-            # Bytes of a frame cut off by the outage are lost; held frames are dropped too
-            # (their TLV 1011 labels would come from after the gap).
+            # Bytes of a frame cut off by the outage are lost. A frame held back for the next
+            # frame's TLV 1011 is released unlabelled (its labels would come after the gap).
+            self._released += tuple(self._stream.flush())
             self._dropped_before += self._stream.bytes_dropped
             self._bad_before += self._stream.frames_bad
             self._stream = None
