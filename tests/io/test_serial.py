@@ -285,3 +285,31 @@ def test_people_tracking_frame_held_for_its_labels_is_released_at_stop(fake: Fak
                 radar.stop()  # frame 2 is still held; the loop releases it before ending
     assert [n for n, _ in got] == [1, 2]
     assert got[1][1] == b""  # released by the final flush, no new bytes
+
+
+def test_outage_releases_the_held_frame_unlabelled(fake: FakeRadar) -> None:
+    def opener(path: str, baud: int, timeout_s: float) -> SerialPort:
+        if not fake.plugged:
+            fake.replug()
+            raise FileNotFoundError(errno.ENOENT, "No such file or directory", path)
+        return open_serial_port(path, baud, timeout_s)
+
+    got: list[int] = []
+    radar = SerialRadar(
+        None,
+        fake.data_path,
+        serial_config=FAST,
+        open_port=opener,
+        on_gap=lambda gap: fake.send(frame_bytes(3)),
+    )
+    first = frame_bytes(1, demo="3dpt")
+    with radar, Watchdog(radar):
+        fake.send(first)
+        for chunk in radar.chunks():
+            got.extend(f.frame_number for f in chunk.frames)
+            if fake.plugged and not got and radar.bytes_read == len(first):
+                fake.unplug()  # frame 1 is complete but held, waiting for frame 2's labels
+            if 3 in got:
+                break
+    assert got == [1, 3]
+    assert len(radar.gaps) == 1

@@ -4,6 +4,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from emfall.errors import RadarConfigError
 from emfall.geometry import RadarMount
@@ -233,3 +235,36 @@ def test_builtin_wall_and_robot_defaults() -> None:
 def test_unknown_builtin_name() -> None:
     with pytest.raises(RadarConfigError, match="unknown built-in radar config 'nope'"):
         builtin_cfg_path("nope")
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(
+        st.sampled_from(
+            ["profileCfg", "frameCfg", "sensorPosition", "gatingParam", "stateParam", "x", "%"]
+        )
+        | st.text(max_size=12),
+        max_size=12,
+    ).map(" ".join),
+)
+def test_any_text_parses_or_raises_radar_config_error(text: str) -> None:
+    message = ""
+    try:
+        cfg = parse_ti_cfg(text + "\n" + text)
+    except RadarConfigError as exc:  # the only exception malformed text may raise
+        message = str(exc)
+    else:
+        assert all("%" not in line for line in cfg.lines())
+    assert message == "" or message.startswith("line ")
+
+
+@given(
+    st.floats(0.5, 3.0),
+    st.floats(-60, 60),
+    st.floats(-30, 90),
+)
+def test_sensor_position_round_trips_through_text(h: float, az: float, el: float) -> None:
+    cfg = parse_ti_cfg(f"sensorPosition {h!r} {az!r} {el!r}\n")
+    assert cfg.sensor_position is not None
+    assert (cfg.sensor_position.height_m, cfg.sensor_position.azimuth_tilt_deg) == (h, az)
+    assert cfg.sensor_position.elevation_tilt_deg == el
