@@ -41,7 +41,7 @@ from emfall.types import (
     empty_tracks,
 )
 
-__all__ = ["BytesLike", "Layout", "decode_frame", "detect_layout"]
+__all__ = ["BytesLike", "Layout", "content_length", "decode_frame", "detect_layout"]
 
 #: What the decoder accepts as a frame buffer.
 BytesLike = bytes | bytearray | memoryview
@@ -137,6 +137,19 @@ def decode_frame(
         return decode_legacy_frame(data, timestamp_s=timestamp_s, frame_period_s=frame_period_s)
     header, tlvs = parse_sdk_frame(data, xwr14xx=layout == "xwr14xx")
     return build_sdk_frame(data, header, tlvs, timestamp_s, frame_period_s)
+
+
+def content_length(data: bytes, layout: str) -> int:
+    """Bytes of header plus TLVs (without padding) of a frame that decoded with ``layout``."""
+    if layout == "legacy":
+        pos = wire.LEGACY_HEADER_SIZE
+        for _ in range(struct.unpack_from("<H", data, 44)[0]):
+            pos += _TLV.unpack_from(data, pos)[1]
+        return pos
+    pos = wire.HEADER_XWR14XX_SIZE if layout == "xwr14xx" else wire.HEADER_SIZE
+    for _ in range(_U32.unpack_from(data, 32)[0]):
+        pos += wire.TLV_HEADER_SIZE + _TLV.unpack_from(data, pos)[1]
+    return pos
 
 
 def _check_magic(data: bytes) -> None:

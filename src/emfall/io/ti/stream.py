@@ -6,6 +6,11 @@ counted in ``frames_bad`` and the search resumes one byte after its magic word, 
 frame hidden behind garbage (even behind a fake header) is still found. Every byte that is
 not part of a decoded frame is counted in ``bytes_dropped``.
 
+A frame cut short inside its padding (the next magic word starts there) is still decoded —
+its TLVs are complete — and the search resumes at that magic word. Deciding this can make
+the stream wait for up to 7 more bytes when the buffer ends in something that looks like
+the start of a magic word.
+
 Memory is bounded: without a magic word only the last 7 bytes (a possible magic prefix) are
 kept, and a header declaring more than ``max_frame_bytes`` is treated as corruption. After
 ``feed`` returns, at most ``max_frame_bytes`` bytes stay buffered.
@@ -35,7 +40,7 @@ import numpy as np
 
 from emfall.errors import FrameDecodeError
 from emfall.io.ti import wire
-from emfall.io.ti.decode import BytesLike, Layout, decode_frame, detect_layout
+from emfall.io.ti.decode import BytesLike, Layout, content_length, decode_frame, detect_layout
 from emfall.types import RadarFrame
 
 __all__ = ["FrameStream"]
@@ -44,6 +49,12 @@ _U32: Final = struct.Struct("<I")
 _TLV: Final = struct.Struct("<II")
 _MIN_FRAME_BYTES: Final[int] = wire.HEADER_XWR14XX_SIZE
 _OOB_TLVS: Final = frozenset({wire.TLV_DETECTED_POINTS, wire.TLV_SIDE_INFO})
+
+
+def _magic_prefix_at_tail(buf: bytearray, lo: int, hi: int, n: int) -> bool:
+    """Whether ``buf[m:n]`` is a proper prefix of the magic word for some ``lo <= m < hi``."""
+    magic = wire.MAGIC
+    return any(magic.startswith(buf[m:n]) for m in range(lo, min(hi, n)))
 
 
 class FrameStream:
@@ -153,21 +164,46 @@ class FrameStream:
                 )
                 pos = start + 1
                 continue
-            if n - start < total:
+            end = start + total
+            # Another magic word inside this frame's extent means the frame was cut short
+            # and the next one starts there (a magic word inside real data has odds 2^-64).
+            inner = buf.find(magic, start + 1, min(n, end + len(magic) - 1))
+            if not 0 <= inner < end:
+                inner = -1
+            if n < end:
+                if inner >= 0:
+                    if inner < end - (wire.PACKET_ALIGN - 1):
+                        self._reject(
+                            FrameDecodeError(
+                                "frame cut short by the next magic word", inner - start
+                            )
+                        )
+                        pos = start + 1
+                        continue
+                    break  # maybe only padding is missing: decide when complete
                 early = self._check_partial(buf, start, n, total)
                 if early is None:
                     break
                 self._reject(early)
                 pos = start + 1
                 continue
-            data = bytes(buf[start : start + total])
+            if (
+                inner < 0
+                and n < end + len(magic) - 1
+                and _magic_prefix_at_tail(buf, max(start + 1, n - len(magic) + 1), end, n)
+            ):
+                break  # a magic word may be starting inside the frame: wait for more bytes
+            data = bytes(buf[start:end])
             try:
                 frame, layout = self._decode(data)
+                if inner >= 0 and content_length(data, layout) > inner - start:
+                    raise FrameDecodeError("frame cut short by the next magic word", inner - start)
             except FrameDecodeError as error:
                 self._reject(error)
                 pos = start + 1
                 continue
-            pos = start + total
+            # Cut short in its padding only: the frame is whole; resume at the next one.
+            pos = end if inner < 0 else inner
             self._release(frame, layout, out)
         del buf[:pos]
         return out
@@ -249,9 +285,18 @@ class FrameStream:
             t = self._start_s + self._frame_period_s * steps
         else:
             t = time.monotonic()
-        frame = decode_frame(
-            data, timestamp_s=t, frame_period_s=self._frame_period_s, layout=layout
-        )
+        try:
+            frame = decode_frame(
+                data, timestamp_s=t, frame_period_s=self._frame_period_s, layout=layout
+            )
+        except FrameDecodeError:
+            if self._layout != "auto" or layout != "legacy":
+                raise
+            # a 1-in-65536 legacy-checksum collision on an SDK 3.x frame
+            layout = "sdk"
+            frame = decode_frame(
+                data, timestamp_s=t, frame_period_s=self._frame_period_s, layout=layout
+            )
         self._steps = steps
         self._last_frame_number = frame_number
         self.frames_decoded += 1
