@@ -183,6 +183,9 @@ class SimRadarConfig:
     leakage_range_m: float = 0.25
     #: Median SNR excess of a false alarm over the detection threshold (dB), calibration.md B.
     false_alarm_snr_excess_db: float = 0.3
+    #: Frame-to-frame fading common to all scatterers of one object (log-normal, 1 sigma, dB):
+    #: aspect and coherent-sum changes of a whole body; spreads points per frame.
+    object_fading_db: float = 3.0
     #: Detections kept per range x Doppler x azimuth x elevation cell (strongest first).
     detections_per_cell: int = 1
     #: Range measurement noise, 1 sigma, in range bins (added to the bin centre).
@@ -200,7 +203,7 @@ class SimRadarConfig:
     #: Spacing of the static clutter scatterers sampled on walls and furniture faces (m).
     clutter_spacing_m: float = 0.4
     #: Diffuse backscatter of a painted surface at normal incidence (dB m^2 per m^2).
-    clutter_rcs_db_per_m2: float = -12.0
+    clutter_rcs_db_per_m2: float = -3.0
     #: Mean number of static clutter scatterers per frame that leak through clutter removal
     #: with a residual Doppler of one or two bins (vibration, curtains) on a fixed radar.
     clutter_residue_per_frame: float = 0.03
@@ -225,6 +228,7 @@ class SimRadarConfig:
         _in_range("false_alarm_leakage_share", self.false_alarm_leakage_share, 0.0, 1.0)
         _in_range("leakage_range_m", self.leakage_range_m, 0.0, 2.0)
         _in_range("false_alarm_snr_excess_db", self.false_alarm_snr_excess_db, 0.0, 30.0)
+        _in_range("object_fading_db", self.object_fading_db, 0.0, 20.0)
         _in_range("detections_per_cell", self.detections_per_cell, 1, 16)
         _in_range("range_noise_bins", self.range_noise_bins, 0.0, 5.0)
         _in_range("fov_edge_loss_db", self.fov_edge_loss_db, 0.0, 30.0)
