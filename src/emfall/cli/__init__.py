@@ -21,7 +21,7 @@ from emfall.errors import EmfallError
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: Sub-command modules, in the order ``--help`` lists them.
-COMMANDS: tuple[str, ...] = ()
+COMMANDS: tuple[str, ...] = ("record", "replay", "inspect")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -9,7 +9,7 @@ topic             schema (encoding)              content
                   (ros2msg / cdr)                ``radar``; layout in ``emfall.io.ros2_msgs``
 ``/radar/tracks`` ``emfall.RadarTracks``         the radar's own tracker output and the frame's
                   (jsonschema / json)            side data (see ``RADAR_TRACKS_SCHEMA``)
-``/radar/raw``    ``std_msgs/msg/UInt8MultiArray`` the raw TI UART frame bytes, when given
+``/radar/raw``    ``std_msgs/msg/UInt8MultiArray`` raw TI UART bytes (a frame, or a serial read)
                   (ros2msg / cdr)
 ``/robot/odom``   ``nav_msgs/msg/Odometry``      ``T_WR`` and the planar twist
 ``/emfall/...``,  ``emfall.<Topic>``             any JSON value (``write_json``)
@@ -331,6 +331,22 @@ class McapRecorder:
             radar_tracks_message(frame),
             log_ns,
             seq,
+        )
+
+    def write_raw(self, timestamp_s: float, data: bytes) -> None:
+        """Write raw TI UART bytes on ``/radar/raw`` exactly as read (any chunking).
+
+        Use this for live recordings (``SerialRadar.chunks()``: every read, garbage
+        included) and ``write_frame(frame)`` without ``raw`` for the decoded frames; a
+        replay feeds ``/radar/raw`` back through ``FrameStream`` and gets the same frames.
+        """
+        self._write_ros2(
+            TOPIC_RAW,
+            UINT8_MULTIARRAY,
+            UINT8_MULTIARRAY_MSGDEF,
+            uint8_multiarray_message(data),
+            nanoseconds(timestamp_s),
+            self._next_sequence(TOPIC_RAW),
         )
 
     def write_odometry(

@@ -1,0 +1,132 @@
+"""``emfall record``: record a live TI radar to MCAP (raw bytes, points, TI tracks)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from emfall import __version__
+from emfall.cli.replay import positive_float
+from emfall.io.recording import McapRecorder
+from emfall.io.serial import DataGap, SerialRadar
+from emfall.io.ticfg import load_ti_cfg
+
+__all__ = ["GAP_TOPIC", "register", "run"]
+
+#: Data-port outages (unplugged cable) are written here as JSON.
+GAP_TOPIC = "/radar/gaps"
+
+EXAMPLE = """\
+examples:
+  emfall record --cli-port /dev/ttyUSB0 --data-port /dev/ttyUSB1 --cfg isk_wall \\
+      --out out/kitchen.mcap --duration 60
+  emfall record --data-port /dev/ttyUSB1 --out out/run.mcap   # radar configured already
+
+Writes /radar/raw (every data-port read, std_msgs/msg/UInt8MultiArray), /radar/points
+(sensor_msgs/msg/PointCloud2, frame_id radar), /radar/tracks (the radar's own TI tracks, JSON)
+and /radar/gaps (data-port outages, JSON). Times are wall-clock seconds (a monotonic clock
+anchored to the start time). Stop with Ctrl-C: the file is always closed readable.
+Open the result in Foxglove, or check it with 'emfall inspect out/run.mcap'.
+"""
+
+
+def register(subparsers: Any) -> argparse.ArgumentParser:
+    """Add the ``record`` sub-command."""
+    parser: argparse.ArgumentParser = subparsers.add_parser(
+        "record",
+        help="record a live TI radar to MCAP",
+        description="Record a live TI radar (two USB-UARTs) to an MCAP file.",
+        epilog=EXAMPLE,
+    )
+    parser.add_argument(
+        "--cli-port", default=None, help="CLI port (115200 baud); omit if configured already"
+    )
+    parser.add_argument("--data-port", required=True, help="data port (921600 baud)")
+    parser.add_argument(
+        "--cfg",
+        default=None,
+        help="TI .cfg file or built-in name (isk_wall, isk_robot) to send on the CLI port",
+    )
+    parser.add_argument("--out", required=True, type=Path, help="output .mcap file")
+    parser.add_argument(
+        "--duration",
+        type=positive_float,
+        default=None,
+        metavar="S",
+        help="stop after S seconds (default: until Ctrl-C)",
+    )
+    parser.set_defaults(func=run)
+    return parser
+
+
+def _anchored_clock() -> Any:
+    """Monotonic seconds shifted to the Unix epoch at start (Foxglove shows real dates)."""
+    offset = time.time() - time.monotonic()
+    return lambda: time.monotonic() + offset
+
+
+def run(args: argparse.Namespace) -> int:
+    """Record until ``--duration`` elapses or Ctrl-C; 0 on success."""
+    cfg = load_ti_cfg(args.cfg) if args.cfg else None
+    clock = _anchored_clock()
+    frames = chunks = 0
+    with McapRecorder(args.out) as rec:
+        rec.write_metadata(
+            "emfall.record",
+            {
+                "emfall_version": __version__,
+                "cli_port": args.cli_port or "",
+                "data_port": args.data_port,
+                "cfg_source": "" if cfg is None else cfg.source,
+                "clock": "monotonic, anchored to the Unix epoch at start",
+            },
+        )
+        if cfg is not None:
+            rec.write_metadata("ti_cfg", {"source": cfg.source, "text": "\n".join(cfg.lines())})
+
+        def on_gap(gap: DataGap) -> None:
+            rec.write_json(
+                GAP_TOPIC,
+                gap.end_s,
+                {
+                    "start_s": gap.start_s,
+                    "end_s": gap.end_s,
+                    "duration_s": gap.duration_s,
+                    "reason": gap.reason,
+                    "attempts": gap.attempts,
+                },
+            )
+            print(
+                f"emfall: data port back after {gap.duration_s:.1f} s ({gap.reason})",
+                file=sys.stderr,
+            )
+
+        radar = SerialRadar(args.cli_port, args.data_port, cfg=cfg, clock=clock, on_gap=on_gap)
+        with radar:
+            # A timer, not a check per read: a silent radar must stop on time too.
+            timer = None
+            if args.duration is not None:
+                timer = threading.Timer(args.duration, radar.stop)
+                timer.daemon = True
+                timer.start()
+            try:
+                for chunk in radar.chunks():  # ends after stop(), releasing held frames
+                    if chunk.data:
+                        rec.write_raw(chunk.timestamp_s, chunk.data)
+                        chunks += 1
+                    for frame in chunk.frames:
+                        rec.write_frame(frame)
+                        frames += 1
+            finally:
+                if timer is not None:
+                    timer.cancel()
+                print(
+                    f"recorded {frames} frames ({chunks} reads, {radar.bytes_read} bytes, "
+                    f"{radar.frames_bad} corrupt frames, {radar.bytes_dropped} dropped bytes, "
+                    f"{len(radar.gaps)} gaps) to {args.out}"
+                )
+    return 0

@@ -1,0 +1,198 @@
+"""`emfall record`, `emfall replay`, `emfall inspect` through `emfall.cli.main`."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tty
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from emfall.cli import main
+from emfall.cli import record as record_cli
+from emfall.io.recording import McapRecorder
+from emfall.io.replay import FrameSource, mcap_topic_counts, read_messages
+from emfall.io.serial import SerialRadar, open_serial_port
+from emfall.io.ti import encode_frame
+from emfall.types import POINT_DTYPE, RadarFrame
+
+
+def _frame(number: int, t: float, n: int) -> RadarFrame:
+    p = np.zeros(n, dtype=POINT_DTYPE)
+    p["x"] = np.linspace(-1.0, 1.0, n)
+    p["y"] = 2.0
+    p["snr"] = 12.0
+    p["noise"] = 40.0
+    p["track_id"] = -1
+    return RadarFrame(frame_number=number, timestamp_s=t, points=p, platform=0xA6843)
+
+
+@pytest.fixture
+def mcap_file(tmp_path: Path) -> Path:
+    path = tmp_path / "run.mcap"
+    with McapRecorder(path) as rec:
+        for i, n in enumerate([3, 0, 4]):
+            rec.write_frame(_frame(10 + i, 1.0 + 0.1 * i, n))
+    return path
+
+
+@pytest.mark.parametrize("command", ["record", "replay", "inspect"])
+def test_help_has_an_example(command: str, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as info:
+        main([command, "--help"])
+    assert info.value.code == 0
+    out = capsys.readouterr().out
+    assert "examples:" in out
+    assert f"emfall {command} " in out
+
+
+@pytest.mark.parametrize("command", ["replay", "inspect"])
+def test_missing_file_is_one_line_exit_2(
+    command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main([command, str(tmp_path / "nope.mcap")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert err.startswith("emfall: error: ")
+    assert "nope.mcap: no such file" in err
+
+
+@pytest.mark.parametrize("command", ["replay", "inspect"])
+def test_non_radar_file_is_one_line_exit_2(
+    command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "photo.jpg"
+    path.write_bytes(b"\xff\xd8\xff\xe0" + bytes(range(256)) * 4)
+    assert main([command, str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "photo.jpg is not a radar recording" in err
+
+
+def test_bad_speed_is_a_usage_error(mcap_file: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["replay", str(mcap_file), "--speed", "-1"])
+    assert info.value.code == 2
+    assert "expected a number > 0" in capsys.readouterr().err
+
+
+def test_replay_lines_and_summary(mcap_file: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["replay", str(mcap_file), "--fast"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 4
+    assert lines[0].startswith("frame       10")
+    assert "points    3" in lines[0]
+    assert lines[-1].startswith("3 frames, 7 points, 0.200 s (mcap)")
+
+
+def test_replay_json(mcap_file: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["replay", str(mcap_file), "--fast", "--json"]) == 0
+    rows = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [r["frame_number"] for r in rows[:3]] == [10, 11, 12]
+    assert rows[3]["summary"]["frames"] == 3
+
+
+def test_replay_at_high_speed_gives_the_same_frames(
+    mcap_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["replay", str(mcap_file), "--speed", "1000", "--summary"]) == 0
+    assert capsys.readouterr().out.startswith("3 frames, 7 points")
+
+
+def test_inspect_json_and_text(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "cap.dat"
+    path.write_bytes(b"".join(encode_frame(_frame(i, 0.0, i), demo="oob") for i in range(1, 6)))
+    assert main(["inspect", str(path), "--json", "--frame-period", "0.1"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["format"] == "ti_uart"
+    assert report["frames"] == 5
+    assert report["total_points"] == 15
+    assert report["frame_rate_hz"] == pytest.approx(10.0)
+    assert report["platform"] == "IWR6843 (0xa6843)"
+    assert main(["inspect", str(path)]) == 0
+    assert "points per frame" in capsys.readouterr().out
+
+
+def test_inspect_real_gtrack_vectors(real_data: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = real_data / "ti_tb470" / "fHistScene4_3d_0001.bin"
+    assert main(["inspect", str(path), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert (report["frames"], report["total_points"]) == (400, 9876)
+
+
+# -- record over a pseudo-terminal --------------------------------------------------------
+
+
+@pytest.fixture
+def data_pty() -> Iterator[tuple[int, str]]:
+    master, slave = os.openpty()
+    tty.setraw(slave)  # no line discipline on the frame bytes
+    try:
+        yield master, os.ttyname(slave)
+    finally:
+        for fd in (master, slave):
+            with contextlib.suppress(OSError):
+                os.close(fd)
+
+
+def test_record_from_a_pty(
+    data_pty: tuple[int, str],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    master, port = data_pty
+    frames = [_frame(100 + i, 0.0, n) for i, n in enumerate([2, 0, 5, 1])]
+    payload = b"junk" + b"".join(encode_frame(f, demo="oob") for f in frames)
+
+    class RadarSendingAfterOpen(SerialRadar):
+        # pyserial empties the input buffer on open: send the frames once the port is open.
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            def open_then_send(path: str, baudrate: int, timeout_s: float) -> Any:
+                opened = open_serial_port(path, baudrate, timeout_s)
+                os.write(master, payload)
+                return opened
+
+            super().__init__(*args, open_port=open_then_send, **kwargs)
+
+    monkeypatch.setattr(record_cli, "SerialRadar", RadarSendingAfterOpen)
+    out = tmp_path / "live.mcap"
+    assert main(["record", "--data-port", port, "--out", str(out), "--duration", "1.0"]) == 0
+    assert "recorded 4 frames" in capsys.readouterr().out
+    counts = mcap_topic_counts(out)
+    assert counts["/radar/points"] == 4
+    assert counts["/radar/tracks"] == 4
+    raw = b"".join(bytes(m.value.data) for m in read_messages(out, topics=["/radar/raw"]))
+    assert raw.startswith(b"junk\x02\x01\x04\x03")
+    src = FrameSource(out)
+    back = list(src)  # replayed from /radar/raw through FrameStream
+    assert [f.frame_number for f in back] == [100, 101, 102, 103]
+    assert [f.num_points for f in back] == [2, 0, 5, 1]
+    assert src.bytes_dropped == 4
+    assert all(f.timestamp_s > 1e9 for f in back)  # epoch-anchored clock
+
+
+def test_record_missing_port(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(
+        ["record", "--data-port", str(tmp_path / "ttyNone"), "--out", str(tmp_path / "x.mcap")]
+    )
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "ttyNone not found" in err
+
+
+def test_record_unwritable_output(
+    data_pty: tuple[int, str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    _, port = data_pty
+    out = tmp_path / "missing" / "x.mcap"
+    assert main(["record", "--data-port", port, "--out", str(out), "--duration", "0.1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "cannot create recording" in err
