@@ -196,3 +196,22 @@ def test_record_unwritable_output(
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert "cannot create recording" in err
+
+
+def test_record_cfg_without_cli_port_leaves_no_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "x.mcap"
+    args = ["record", "--data-port", "/dev/null", "--cfg", "isk_wall", "--out", str(out)]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "needs a CLI port" in err
+    assert not out.exists()
+
+
+def test_record_missing_cfg_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    args = ["record", "--cli-port", "/dev/null", "--data-port", "/dev/null"]
+    args += ["--cfg", str(tmp_path / "none.cfg"), "--out", str(tmp_path / "x.mcap")]
+    assert main(args) == 2
+    assert "none.cfg not found" in capsys.readouterr().err

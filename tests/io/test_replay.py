@@ -109,6 +109,27 @@ def test_mcap_raw_roundtrip_goes_through_the_decoder(tmp_path: Path) -> None:
     assert back[0].tlv_types[0] == 1
 
 
+def test_mcap_raw_in_arbitrary_chunks(tmp_path: Path) -> None:
+    # As SerialRadar records it: every read, split anywhere, garbage included.
+    data = b"\xffgarbage" + b"".join(
+        encode_frame(_oob_frame(i, 0.0, i % 4), demo="oob") for i in range(6)
+    )
+    rng = np.random.default_rng(7)
+    cuts = np.sort(rng.choice(np.arange(1, len(data)), size=9, replace=False))
+    pieces = np.split(np.frombuffer(data, np.uint8), cuts)
+    out = tmp_path / "live.mcap"
+    with McapRecorder(out) as rec:
+        for k, piece in enumerate(pieces):
+            rec.write_raw(100.0 + 0.01 * k, piece.tobytes())
+    src = FrameSource(out)
+    back = list(src)
+    assert [f.frame_number for f in back] == list(range(6))
+    assert [f.num_points for f in back] == [0, 1, 2, 3, 0, 1]
+    assert all(100.0 <= f.timestamp_s <= 100.1 for f in back)
+    assert src.bytes_dropped == 8
+    assert src.bytes_total == len(data)
+
+
 def test_mcap_raw_3dpt_labels_previous_frame_and_keeps_times(tmp_path: Path) -> None:
     out = tmp_path / "3dpt.mcap"
     frames = [_tracked_frame(50 + i, 2.0 + 0.055 * i) for i in range(3)]

@@ -74,7 +74,28 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_ti_cfg(args.cfg) if args.cfg else None
     clock = _anchored_clock()
     frames = chunks = 0
-    with McapRecorder(args.out) as rec:
+    rec = McapRecorder(args.out)  # nothing opened yet
+
+    def on_gap(gap: DataGap) -> None:
+        rec.write_json(
+            GAP_TOPIC,
+            gap.end_s,
+            {
+                "start_s": gap.start_s,
+                "end_s": gap.end_s,
+                "duration_s": gap.duration_s,
+                "reason": gap.reason,
+                "attempts": gap.attempts,
+            },
+        )
+        print(
+            f"emfall: data port back after {gap.duration_s:.1f} s ({gap.reason})",
+            file=sys.stderr,
+        )
+
+    # Built before the file is created, so argument errors leave no empty recording.
+    radar = SerialRadar(args.cli_port, args.data_port, cfg=cfg, clock=clock, on_gap=on_gap)
+    with rec:
         rec.write_metadata(
             "emfall.record",
             {
@@ -87,25 +108,6 @@ def run(args: argparse.Namespace) -> int:
         )
         if cfg is not None:
             rec.write_metadata("ti_cfg", {"source": cfg.source, "text": "\n".join(cfg.lines())})
-
-        def on_gap(gap: DataGap) -> None:
-            rec.write_json(
-                GAP_TOPIC,
-                gap.end_s,
-                {
-                    "start_s": gap.start_s,
-                    "end_s": gap.end_s,
-                    "duration_s": gap.duration_s,
-                    "reason": gap.reason,
-                    "attempts": gap.attempts,
-                },
-            )
-            print(
-                f"emfall: data port back after {gap.duration_s:.1f} s ({gap.reason})",
-                file=sys.stderr,
-            )
-
-        radar = SerialRadar(args.cli_port, args.data_port, cfg=cfg, clock=clock, on_gap=on_gap)
         with radar:
             # A timer, not a check per read: a silent radar must stop on time too.
             timer = None
