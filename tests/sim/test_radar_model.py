@@ -1,0 +1,208 @@
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from radar_fixtures import T_WS_FIXED, V_ZERO, point_target, walker
+
+from emfall.config import SimRadarConfig, load_config_dict
+from emfall.errors import ConfigError
+from emfall.geometry import cartesian_to_spherical, spherical_to_cartesian, transform_points
+from emfall.sim.radar_model import RadarModel, sweep_calibration
+from emfall.sim.scatterers import ObjectKind, Scatterers
+from emfall.types import POINT_DTYPE
+
+#: No measurement noise, no object fading: cells are exact.
+EXACT = replace(
+    SimRadarConfig(),
+    range_noise_bins=0.0,
+    azimuth_noise_deg=0.0,
+    elevation_noise_deg=0.0,
+    elevation_bias_deg_per_m=0.0,
+    object_fading_db=0.0,
+)
+
+
+def world_of_sensor(r: float, az_deg: float, el_deg: float) -> np.ndarray:
+    """World position of a point given in the fixed radar's spherical coordinates."""
+    xyz_s = np.array(spherical_to_cartesian(r, np.deg2rad(az_deg), np.deg2rad(el_deg)))
+    return transform_points(T_WS_FIXED, xyz_s)
+
+
+def radial_velocity_w(r: float, az_deg: float, el_deg: float, v_mps: float) -> np.ndarray:
+    u = world_of_sensor(r, az_deg, el_deg) - T_WS_FIXED[:3, 3]
+    return v_mps * u / np.linalg.norm(u)
+
+
+def detect_one(cfg, r, az, el, v_radial, rcs=100.0, seed=0):
+    model = RadarModel(cfg)
+    sc = point_target(world_of_sensor(r, az, el), radial_velocity_w(r, az, el, v_radial), rcs)
+    return model.detect(sc, T_WS_FIXED, V_ZERO, np.random.default_rng(seed))
+
+
+def test_point_target_lands_in_its_cells() -> None:
+    # 3.0 m → bin round(3.0 / 0.084) = 36 → 3.024 m; 1.0 m/s → bin 11 → 1.023 m/s.
+    pts, labels = detect_one(EXACT, 3.0, 20.0, 0.0, 1.0)
+    assert pts.dtype == POINT_DTYPE and pts.shape == (1,)
+    r, az, el = cartesian_to_spherical(np.array([[pts["x"][0], pts["y"][0], pts["z"][0]]]))
+    assert r[0] == pytest.approx(36 * 0.084, abs=1e-5)
+    assert np.rad2deg(az[0]) == pytest.approx(20.0, abs=1e-3)
+    assert np.rad2deg(el[0]) == pytest.approx(0.0, abs=1e-3)
+    assert pts["doppler"][0] == pytest.approx(11 * 0.093, abs=1e-5)
+    assert np.isnan(pts["noise"][0]) and pts["track_id"][0] == -1
+    assert labels["kind"][0] == ObjectKind.PERSON and labels["object_id"][0] == 1
+
+
+def test_doppler_sign_is_positive_away() -> None:
+    assert detect_one(EXACT, 3.0, 0.0, 0.0, -1.0)[0]["doppler"][0] < 0
+    assert detect_one(EXACT, 3.0, 0.0, 0.0, 1.0)[0]["doppler"][0] > 0
+
+
+@pytest.mark.parametrize(
+    ("v_true", "v_seen"),
+    [
+        (4.40, 47 * 0.093),  # inside ±4.45: bin 47
+        (5.00, -42 * 0.093),  # 5.00 - 8.90 = -3.90 → bin -42
+        (-6.00, 31 * 0.093),  # -6.00 + 8.90 = 2.90 → bin 31
+    ],
+)
+def test_doppler_wraps_past_max_velocity(v_true: float, v_seen: float) -> None:
+    pts, _ = detect_one(EXACT, 3.0, 0.0, 0.0, v_true)
+    assert pts["doppler"][0] == pytest.approx(v_seen, abs=1e-4)
+
+
+def test_snr_falls_40_db_per_decade() -> None:
+    model = RadarModel(EXACT)
+    ranges = np.array([1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0])
+    rng = np.random.default_rng(3)
+    med = []
+    for r in ranges:
+        sc = point_target(world_of_sensor(r, 0.0, 0.0), radial_velocity_w(r, 0, 0, 1.0), 1e3)
+        snr = [model.detect(sc, T_WS_FIXED, V_ZERO, rng)[0]["snr"][0] for _ in range(400)]
+        med.append(np.median(snr))
+    slope = np.polyfit(np.log10(ranges), med, 1)[0]
+    assert slope == pytest.approx(-40.0, abs=2.0)
+
+
+def test_static_clutter_removal_drops_slow_targets() -> None:
+    assert detect_one(EXACT, 3.0, 0.0, 0.0, 0.05)[0].size == 0
+    assert detect_one(EXACT, 3.0, 0.0, 0.0, 0.0)[0].size == 0
+    assert detect_one(EXACT, 3.0, 0.0, 0.0, 0.08)[0].size == 1
+
+
+def test_azimuth_fov_drops_and_elevation_clips() -> None:
+    assert detect_one(EXACT, 3.0, 70.0, 0.0, 1.0)[0].size == 0
+    pts, _ = detect_one(EXACT, 2.0, 0.0, 40.0, 1.0, rcs=1e4)
+    assert pts.size == 1
+    _, _, el = cartesian_to_spherical(np.array([[pts["x"][0], pts["y"][0], pts["z"][0]]]))
+    assert np.rad2deg(el[0]) == pytest.approx(EXACT.elevation_fov_deg, abs=1e-3)
+
+
+def test_elevation_bias_reads_low_targets_high_far_away() -> None:
+    cfg = replace(EXACT, elevation_bias_deg_per_m=1.0)
+    pts, _ = detect_one(cfg, 5.0, 0.0, -8.0, 1.0, rcs=1e3)
+    _, _, el = cartesian_to_spherical(np.array([[pts["x"][0], pts["y"][0], pts["z"][0]]]))
+    assert np.rad2deg(el[0]) == pytest.approx(-8.0 + 5.0 * 1.0, abs=0.2)
+
+
+def test_same_cell_merges_to_the_strongest() -> None:
+    p = world_of_sensor(3.0, 5.0, 0.0)
+    v = radial_velocity_w(3.0, 5.0, 0.0, 1.0)
+    sc = Scatterers.concat([point_target(p, v, 10.0, 1), point_target(p + 0.01, v, 1e4, 2)])
+    pts, labels = RadarModel(EXACT).detect(sc, T_WS_FIXED, V_ZERO, np.random.default_rng(0))
+    assert pts.size == 1 and labels["object_id"][0] == 2
+    two = replace(EXACT, detections_per_cell=2)
+    pts, labels = RadarModel(two).detect(sc, T_WS_FIXED, V_ZERO, np.random.default_rng(0))
+    assert pts.size == 2 and labels["object_id"][0] == 2  # strongest first within the cell
+
+
+def test_cap_keeps_the_strongest() -> None:
+    cfg = replace(EXACT, max_points=10)
+    rcs = np.geomspace(10.0, 1e4, 40)
+    parts = [
+        point_target(world_of_sensor(1.0 + 0.15 * i, 0.0, 0.0), np.array([1.0, 0, 0]), a, i)
+        for i, a in enumerate(rcs)
+    ]
+    sc = Scatterers.concat(parts)
+    pts, labels = RadarModel(cfg).detect(sc, T_WS_FIXED, V_ZERO, np.random.default_rng(0))
+    assert pts.size == 10
+    assert np.all(pts["snr"] >= np.sort(pts["snr"])[0])
+    full = RadarModel(EXACT).detect(sc, T_WS_FIXED, V_ZERO, np.random.default_rng(0))[0]
+    assert full.size > 10
+    assert pts["snr"].min() >= np.sort(full["snr"])[-10] - 1e-6
+
+
+def test_same_seed_same_points() -> None:
+    cfg = SimRadarConfig()
+    model = RadarModel(cfg)
+    sc = walker(0.3)
+    a = model.detect(sc, T_WS_FIXED, V_ZERO, np.random.default_rng(9))
+    b = model.detect(sc, T_WS_FIXED, V_ZERO, np.random.default_rng(9))
+    assert a[0].tobytes() == b[0].tobytes() and a[1].tobytes() == b[1].tobytes()
+
+
+def test_extra_loss_removes_points_and_length_is_checked() -> None:
+    model = RadarModel(EXACT)
+    sc = point_target(world_of_sensor(3.0, 0, 0), radial_velocity_w(3.0, 0, 0, 1.0), 10.0)
+    rng = np.random.default_rng(0)
+    assert model.detect(sc, T_WS_FIXED, V_ZERO, rng, extra_loss_db=np.array([80.0]))[0].size == 0
+    with pytest.raises(ValueError, match=r"extra_loss_db must have one value per scatterer \(1\)"):
+        model.detect(sc, T_WS_FIXED, V_ZERO, rng, extra_loss_db=np.zeros(2))
+
+
+def test_noise_field_when_reported() -> None:
+    pts, _ = detect_one(replace(EXACT, report_noise=True, noise_floor_db=37.0), 3.0, 0, 0, 1.0)
+    assert pts["noise"][0] == pytest.approx(37.0)
+
+
+def test_empty_input() -> None:
+    pts, labels = RadarModel(EXACT).detect(
+        Scatterers.empty(), T_WS_FIXED, V_ZERO, np.random.default_rng(0)
+    )
+    assert pts.size == 0 and labels.size == 0
+
+
+def _walk_frames(i: int, rng: np.random.Generator):
+    t = (i * 0.055) % 6.0
+    if t < 3.0:
+        sc = walker(t, (3.5, -1.5), np.pi / 2, 1.0, rng)
+    else:
+        sc = walker(t - 3.0, (3.5, 1.5), -np.pi / 2, 1.0, rng)
+    return sc, T_WS_FIXED, V_ZERO
+
+
+def test_synthetic_walker_at_3_to_4_m_matches_table_a() -> None:
+    # Self-check of the chain with the test walker (0.75 m^2) at snr_reference_db = 44;
+    # the lead recalibrates the reference against the real body model.
+    (row,) = sweep_calibration(
+        SimRadarConfig(), _walk_frames, snr_reference_db=[44.0], n_frames=240, seed=1
+    )
+    assert 3.0 <= row.points_p50 <= 6.0
+    assert 7.0 <= row.points_p90 <= 12.0
+    assert 0.08 <= row.empty_share <= 0.30
+    assert 7.0 <= row.snr_p50_db <= 11.0
+    assert row.snr_p10_db - row.detection_threshold_db <= 3.0
+    assert row.min_abs_doppler_mps >= 0.06
+
+
+def test_sweep_raises_points_with_the_reference() -> None:
+    rows = sweep_calibration(
+        SimRadarConfig(), _walk_frames, snr_reference_db=[38.0, 50.0], n_frames=60
+    )
+    assert rows[0].points_mean < rows[1].points_mean
+
+
+def test_bad_config_values_name_the_key() -> None:
+    with pytest.raises(
+        ConfigError, match=r"config key 'sim\.radar\.detections_per_cell' must be in \[1, 16\]"
+    ):
+        load_config_dict({"sim": {"radar": {"detections_per_cell": 0}}})
+    with pytest.raises(
+        ConfigError, match=r"config key 'sim\.radar\.object_fading_db' must be in \[0\.0, 20\.0\]"
+    ):
+        load_config_dict({"sim": {"radar": {"object_fading_db": -1.0}}})
+    with pytest.raises(ConfigError, match=r"config key 'sim\.radar\.max_range_m' must be > "):
+        load_config_dict({"sim": {"radar": {"max_range_m": 0.2}}})
+    with pytest.raises(ConfigError, match=r"RadarModel needs a SimRadarConfig; got dict"):
+        RadarModel({})  # type: ignore[arg-type]
