@@ -56,7 +56,7 @@ def test_walking_radar_sees_walls_at_minus_v_cos_theta() -> None:
     assert pts.size >= 20
     assert np.all(labels["kind"] == ObjectKind.CLUTTER)
     xyz = np.stack([pts["x"], pts["y"], pts["z"]], axis=1).astype(np.float64)
-    r, az, el = cartesian_to_spherical(xyz)
+    _r, az, el = cartesian_to_spherical(xyz)
     # Points whose elevation was clipped at the FOV edge do not show their true angle.
     ok = np.abs(np.rad2deg(el)) < EXACT.elevation_fov_deg - 1e-3
     assert ok.sum() >= 10
@@ -93,7 +93,8 @@ def test_back_faces_and_occluded_clutter() -> None:
     p_r = radar_pose(room)[:3, 3]
     sc, loss = field.scatterers(p_r, np.random.default_rng(0))
     assert len(sc) < len(field)  # back faces (and hopelessly weak samples) dropped
-    assert np.all(loss >= 0.0) and np.any(loss > 0.0)  # walls behind the sofa are shadowed
+    assert np.all(loss >= 0.0)
+    assert np.any(loss > 0.0)
 
 
 def test_false_alarms_match_the_empty_room_recordings() -> None:
@@ -105,7 +106,8 @@ def test_false_alarms_match_the_empty_room_recordings() -> None:
     assert 3.2 <= counts.mean() <= 3.7
     pts = np.concatenate([p for p, _ in frames])
     labels = np.concatenate([lab for _, lab in frames])
-    assert np.all(labels["kind"] == ObjectKind.NOISE) and np.all(labels["object_id"] == -1)
+    assert np.all(labels["kind"] == ObjectKind.NOISE)
+    assert np.all(labels["object_id"] == -1)
     r = np.sqrt(pts["x"] ** 2 + pts["y"] ** 2 + pts["z"] ** 2)
     near = r < 0.5
     assert near.mean() == pytest.approx(0.5, abs=0.05)

@@ -54,7 +54,8 @@ def test_double_bounce_sits_at_the_mirror_image() -> None:
     assert g.velocity_w[i] == pytest.approx([-0.6, -0.3, 0.1])
     gain = 10 ** (-CFG.ghost_extra_loss_db / 10)
     assert g.rcs_m2[i] == pytest.approx(200.0 * 0.4**4 * gain)
-    assert g.kind[i] == ObjectKind.GHOST and g.object_id[i] == 7
+    assert g.kind[i] == ObjectKind.GHOST
+    assert g.object_id[i] == 7
     assert g.part[i] == BodyPart.TORSO
     # The floor image is below the floor.
     j = pick(gs, room, "floor", 2)

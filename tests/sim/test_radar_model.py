@@ -44,14 +44,17 @@ def detect_one(cfg, r, az, el, v_radial, rcs=100.0, seed=0):
 def test_point_target_lands_in_its_cells() -> None:
     # 3.0 m → bin round(3.0 / 0.084) = 36 → 3.024 m; 1.0 m/s → bin 11 → 1.023 m/s.
     pts, labels = detect_one(EXACT, 3.0, 20.0, 0.0, 1.0)
-    assert pts.dtype == POINT_DTYPE and pts.shape == (1,)
+    assert pts.dtype == POINT_DTYPE
+    assert pts.shape == (1,)
     r, az, el = cartesian_to_spherical(np.array([[pts["x"][0], pts["y"][0], pts["z"][0]]]))
     assert r[0] == pytest.approx(36 * 0.084, abs=1e-5)
     assert np.rad2deg(az[0]) == pytest.approx(20.0, abs=1e-3)
     assert np.rad2deg(el[0]) == pytest.approx(0.0, abs=1e-3)
     assert pts["doppler"][0] == pytest.approx(11 * 0.093, abs=1e-5)
-    assert np.isnan(pts["noise"][0]) and pts["track_id"][0] == -1
-    assert labels["kind"][0] == ObjectKind.PERSON and labels["object_id"][0] == 1
+    assert np.isnan(pts["noise"][0])
+    assert pts["track_id"][0] == -1
+    assert labels["kind"][0] == ObjectKind.PERSON
+    assert labels["object_id"][0] == 1
 
 
 def test_doppler_sign_is_positive_away() -> None:
@@ -111,10 +114,12 @@ def test_same_cell_merges_to_the_strongest() -> None:
     v = radial_velocity_w(3.0, 5.0, 0.0, 1.0)
     sc = Scatterers.concat([point_target(p, v, 10.0, 1), point_target(p + 0.01, v, 1e4, 2)])
     pts, labels = RadarModel(EXACT).detect(sc, T_WS_FIXED, V_ZERO, np.random.default_rng(0))
-    assert pts.size == 1 and labels["object_id"][0] == 2
+    assert pts.size == 1
+    assert labels["object_id"][0] == 2
     two = replace(EXACT, detections_per_cell=2)
     pts, labels = RadarModel(two).detect(sc, T_WS_FIXED, V_ZERO, np.random.default_rng(0))
-    assert pts.size == 2 and labels["object_id"][0] == 2  # strongest first within the cell
+    assert pts.size == 2
+    assert labels["object_id"][0] == 2
 
 
 def test_cap_keeps_the_strongest() -> None:
@@ -125,7 +130,7 @@ def test_cap_keeps_the_strongest() -> None:
         for i, a in enumerate(rcs)
     ]
     sc = Scatterers.concat(parts)
-    pts, labels = RadarModel(cfg).detect(sc, T_WS_FIXED, V_ZERO, np.random.default_rng(0))
+    pts, _labels = RadarModel(cfg).detect(sc, T_WS_FIXED, V_ZERO, np.random.default_rng(0))
     assert pts.size == 10
     assert np.all(pts["snr"] >= np.sort(pts["snr"])[0])
     full = RadarModel(EXACT).detect(sc, T_WS_FIXED, V_ZERO, np.random.default_rng(0))[0]
@@ -139,7 +144,8 @@ def test_same_seed_same_points() -> None:
     sc = walker(0.3)
     a = model.detect(sc, T_WS_FIXED, V_ZERO, np.random.default_rng(9))
     b = model.detect(sc, T_WS_FIXED, V_ZERO, np.random.default_rng(9))
-    assert a[0].tobytes() == b[0].tobytes() and a[1].tobytes() == b[1].tobytes()
+    assert a[0].tobytes() == b[0].tobytes()
+    assert a[1].tobytes() == b[1].tobytes()
 
 
 def test_extra_loss_removes_points_and_length_is_checked() -> None:
@@ -160,7 +166,8 @@ def test_empty_input() -> None:
     pts, labels = RadarModel(EXACT).detect(
         Scatterers.empty(), T_WS_FIXED, V_ZERO, np.random.default_rng(0)
     )
-    assert pts.size == 0 and labels.size == 0
+    assert pts.size == 0
+    assert labels.size == 0
 
 
 def _walk_frames(i: int, rng: np.random.Generator):

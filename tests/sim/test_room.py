@@ -83,7 +83,8 @@ def test_attenuation_matches_a_sampled_ray(o: list[float], t: list[float]) -> No
         for b in room.furniture:
             inside = np.all((pts > np.array(b.min_m) - 2e-3) & (pts < np.array(b.max_m) + 2e-3), 1)
             near = np.all((pts > np.array(b.min_m) + 2e-3) & (pts < np.array(b.max_m) - 2e-3), 1)
-            assert inside.any() and not near.all()
+            assert inside.any()
+            assert not near.all()
 
 
 def test_reflectors_split_walls_around_openings() -> None:

@@ -93,8 +93,11 @@ def test_same_seed_same_frames_and_aligned_labels() -> None:
         sim = RadarSensorSim(room, CFG, rng=np.random.default_rng(42))
         out.append(run(sim, stand(room, 0.3), np.array([0.4, 0.0, 0.0]), scenes))
     for (pa, la), (pb, lb) in zip(out[0], out[1], strict=True):
-        assert pa.dtype == POINT_DTYPE and la.dtype == LABEL_DTYPE and pa.size == la.size
-        assert pa.tobytes() == pb.tobytes() and la.tobytes() == lb.tobytes()
+        assert pa.dtype == POINT_DTYPE
+        assert la.dtype == LABEL_DTYPE
+        assert pa.size == la.size
+        assert pa.tobytes() == pb.tobytes()
+        assert la.tobytes() == lb.tobytes()
     other = RadarSensorSim(room, CFG, rng=np.random.default_rng(43))
     diff = run(other, stand(room, 0.3), np.array([0.4, 0.0, 0.0]), scenes)
     assert any(a.tobytes() != b.tobytes() for (a, _), (b, _) in zip(out[0], diff, strict=True))
