@@ -400,6 +400,7 @@ class Platform:
             x, y, yaw, vx, vy, wz = self.path.pose_twist(t_new)
             self._pose[:] = (x, y, yaw)
             self._twist[:] = (vx, vy, wz)
+            used = self._twist.copy()
         else:
             lim = self.limits
             dv = self._cmd[:2] - self._twist[:2]
@@ -418,6 +419,7 @@ class Platform:
             self._twist[:2] += dv
             self._twist[2] += dw
             mid = 0.5 * (old + self._twist)
+            used = mid
             yaw_mid = self._pose[2] + 0.5 * mid[2] * dt
             c, s = np.cos(yaw_mid), np.sin(yaw_mid)
             self._pose[0] += (c * mid[0] - s * mid[1]) * dt
@@ -430,10 +432,10 @@ class Platform:
             self._bob_amp = amp
             self._bob_omega = 2.0 * np.pi * freq
             self._bob_phase = (self._bob_phase + self._bob_omega * dt) % (2.0 * np.pi)
-        moving = speed > 1e-3 or abs(self._twist[2]) > 1e-3
+        moving = float(np.hypot(used[0], used[1])) > 1e-6 or abs(used[2]) > 1e-6
         if moving:
             d = self.drift
-            v = self._twist.copy()
+            v = used.copy()
             if d is not None:
                 v[:2] *= 1.0 + d.linear_scale_error
                 v[:2] += self.rng.normal(0.0, d.linear_noise_mps, 2)
