@@ -222,9 +222,7 @@ class SimRadarConfig:
         _in_range("static_removal_bins", self.static_removal_bins, 0.0, 10.0)
         _in_range("max_points", self.max_points, 1, 10000)
         _in_range("false_alarms_per_frame", self.false_alarms_per_frame, 0.0, 100.0)
-        _in_range(
-            "false_alarms_active_per_frame", self.false_alarms_active_per_frame, 0.0, 100.0
-        )
+        _in_range("false_alarms_active_per_frame", self.false_alarms_active_per_frame, 0.0, 100.0)
         _in_range("false_alarm_leakage_share", self.false_alarm_leakage_share, 0.0, 1.0)
         _in_range("leakage_range_m", self.leakage_range_m, 0.0, 2.0)
         _in_range("false_alarm_snr_excess_db", self.false_alarm_snr_excess_db, 0.0, 30.0)

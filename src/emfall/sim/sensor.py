@@ -57,8 +57,12 @@ class RadarSensorSim:
         self.false_alarms = FalseAlarmModel(cfg) if false_alarms else None
         self._cos_az_fov = np.cos(np.deg2rad(cfg.azimuth_fov_deg))
 
-    def _in_view(self, T_WS: F64, actors: Scatterers) -> bool:
-        """Whether any person or pet scatterer lies inside the azimuth FOV and range."""
+    def in_view(self, T_WS: ArrayLike, actors: Scatterers) -> bool:
+        """Whether any person or pet scatterer lies inside the azimuth FOV and range.
+
+        This is the presence that sets the false-alarm rate (and a natural TLV 1021 value).
+        """
+        T_WS = np.asarray(T_WS, dtype=np.float64)
         live = (actors.kind == ObjectKind.PERSON) | (actors.kind == ObjectKind.PET)
         if not live.any():
             return False
@@ -67,6 +71,9 @@ class RadarSensorSim:
         r = np.sqrt(r_xy**2 + p_s[:, 2] ** 2)
         ok = (p_s[:, 1] >= self._cos_az_fov * r_xy) & (r <= self.cfg.max_range_m)
         return bool(ok.any())
+
+    #: Former private name, kept for callers that used it.
+    _in_view = in_view
 
     def frame(
         self,
@@ -115,7 +122,7 @@ class RadarSensorSim:
         points, labels = self.model.detect(everything, T, v_s, self.rng, extra_loss_db=loss)
         if self.false_alarms is not None:
             fa_points, fa_labels = self.false_alarms.sample(
-                self.rng, active=self._in_view(T, actor_scatterers)
+                self.rng, active=self.in_view(T, actor_scatterers)
             )
             points, labels = merge_detections(
                 points, labels, fa_points, fa_labels, self.cfg.max_points
