@@ -593,6 +593,11 @@ class Body:
         self._count = _SEG_COUNT.astype(np.float64)
 
     @property
+    def rcs_per_area(self) -> float:
+        """RCS per m² of projected area (m²/m²) of this body's surface."""
+        return self._rcs_per_area
+
+    @property
     def n_candidates(self) -> int:
         """Scattering candidates per frame."""
         return int(self.candidate_segment.shape[0])

@@ -356,19 +356,20 @@ class Script:
         return self
 
     def squat(self, hold_s: float | None = None) -> Script:
-        """Squat down (≈ 1.3 s), hold, and rise."""
+        """Squat down (≈ 2 s; 10–90 % of the height drop in ≈ 1 s), hold, and rise."""
         self._need("squat", "upright")
         hold = float(self._rng.uniform(0.8, 2.0)) if hold_s is None else float(hold_s)
-        down = self._tempo(1.25, 1.55, 0.9, 2.0)
-        up = self._tempo(1.2, 1.5, 0.9, 2.0)
+        down = self._tempo(1.9, 2.3, 1.4, 2.8)
+        up = self._tempo(1.5, 1.9, 1.1, 2.4)
         return self._add(act.squat(self._pose, down, hold, up))
 
     def bend(self, hold_s: float | None = None) -> Script:
-        """Bend forward to the floor (≈ 1.2 s), hold, and straighten."""
+        """Bend forward to the floor (≈ 1.9 s; 10–90 % of the drop in ≈ 0.9 s), hold, and
+        straighten."""
         self._need("bend", "upright")
         hold = float(self._rng.uniform(0.8, 2.0)) if hold_s is None else float(hold_s)
-        down = self._tempo(1.05, 1.35, 0.8, 1.8)
-        up = self._tempo(1.0, 1.3, 0.8, 1.8)
+        down = self._tempo(1.7, 2.1, 1.3, 2.6)
+        up = self._tempo(1.4, 1.8, 1.0, 2.3)
         return self._add(act.bend(self._pose, down, hold, up))
 
     def jump(self, height_m: float | None = None) -> Script:
