@@ -21,7 +21,15 @@ from emfall.errors import EmfallError
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: Sub-command modules, in the order ``--help`` lists them.
-COMMANDS: tuple[str, ...] = ("record", "replay", "inspect")
+COMMANDS: tuple[str, ...] = (
+    "demo",
+    "simulate",
+    "dataset",
+    "sim",
+    "record",
+    "replay",
+    "inspect",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

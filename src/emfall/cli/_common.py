@@ -5,9 +5,20 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Iterable, Iterator
-from typing import NoReturn, TypeVar
+from pathlib import Path
+from typing import TYPE_CHECKING, NoReturn, TypeVar
 
-__all__ = ["OneLineParser", "fail", "progress"]
+if TYPE_CHECKING:
+    from emfall.config import EmfallConfig
+
+__all__ = [
+    "OneLineParser",
+    "add_config_argument",
+    "fail",
+    "load_cli_config",
+    "positive",
+    "progress",
+]
 
 T = TypeVar("T")
 
@@ -41,3 +52,29 @@ def progress(items: Iterable[T], *, total: int | None = None, label: str = "") -
         for item in items:
             yield item
             bar.advance(task)
+
+
+def add_config_argument(parser: argparse.ArgumentParser) -> None:
+    """Add ``--config FILE`` (TOML, see configs/default.toml)."""
+    parser.add_argument(
+        "--config",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="TOML config overriding the defaults (see configs/default.toml)",
+    )
+
+
+def load_cli_config(path: Path | None) -> EmfallConfig:
+    """The config from ``--config`` (defaults when not given)."""
+    from emfall.config import load_config
+
+    return load_config(path)
+
+
+def positive(flag: str, value: float) -> None:
+    """Reject a non-positive numeric argument with a one-line ConfigError."""
+    from emfall.errors import ConfigError
+
+    if not value > 0:
+        raise ConfigError(f"argument {flag} must be > 0; got {value}")

@@ -1,0 +1,103 @@
+"""``emfall dataset make|stats``: the EM-Fall-Home-sim dataset."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from emfall.cli._common import add_config_argument, progress
+
+EXAMPLE = """examples:
+  emfall dataset make --out data/emfall-home-sim --seed 0 --per-class 30
+  emfall dataset make --out /tmp/small --per-class 2 --format npz,mcap
+  emfall dataset stats data/emfall-home-sim
+"""
+
+
+def register(sub: Any) -> argparse.ArgumentParser:
+    p: argparse.ArgumentParser = sub.add_parser(
+        "dataset",
+        help="make or describe the simulated EM-Fall-Home-sim dataset",
+        description=(
+            "EM-Fall-Home-sim: for each scenario type (normal, low visibility, occlusion), "
+            "N fall and N non-fall sequences (jump, walk, lie, squat, sit and fall-like hard "
+            "cases), each a 3 s event window with context, per-frame truth, drop-phase labels, "
+            "subject and room ids, and a manifest."
+        ),
+        epilog=EXAMPLE,
+    )
+    actions = p.add_subparsers(dest="action", metavar="<action>")
+    actions.required = True
+    mk = actions.add_parser(
+        "make",
+        help="simulate and write the dataset",
+        epilog=EXAMPLE,
+        description="Simulate and write EM-Fall-Home-sim to a directory.",
+    )
+    mk.add_argument("--out", type=Path, required=True, help="output directory")
+    mk.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    mk.add_argument(
+        "--per-class",
+        type=int,
+        default=30,
+        help="fall and non-fall sequences per scenario type (30, as in the paper)",
+    )
+    mk.add_argument(
+        "--format",
+        default="npz",
+        help="comma-separated formats: npz (always written), mcap (one MCAP per sequence)",
+    )
+    mk.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
+    add_config_argument(mk)
+    mk.set_defaults(func=run_make)
+    st = actions.add_parser(
+        "stats",
+        help="counts per class and scenario",
+        epilog=EXAMPLE,
+        description="Print counts per class, activity and scenario of a dataset directory.",
+    )
+    st.add_argument("dir", type=Path, help="dataset directory")
+    st.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    st.set_defaults(func=run_stats)
+    return p
+
+
+def run_make(args: argparse.Namespace) -> int:
+    from emfall.cli._common import load_cli_config
+    from emfall.errors import ConfigError
+    from emfall.sim.generate import make_dataset
+
+    formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
+    bad = [f for f in formats if f not in ("npz", "mcap")]
+    if bad:
+        raise ConfigError(f"argument --format: unknown format {bad[0]!r}; allowed: npz, mcap")
+    if args.per_class < 1:
+        raise ConfigError(f"argument --per-class must be >= 1; got {args.per_class}")
+    config = load_cli_config(args.config)
+    result = make_dataset(
+        args.out,
+        seed=args.seed,
+        per_class=args.per_class,
+        formats=formats,
+        workers=args.workers,
+        config=config,
+        progress=lambda it, n: progress(it, total=n, label="sequences"),
+    )
+    print(
+        f"wrote {result.num_sequences} sequences ({result.num_frames} frames) to {args.out} "
+        f"in {result.elapsed_s:.1f} s"
+    )
+    return 0
+
+
+def run_stats(args: argparse.Namespace) -> int:
+    from emfall.sim.dataset_stats import dataset_stats, format_stats
+
+    stats = dataset_stats(args.dir)
+    if args.json:
+        print(json.dumps(stats, indent=2))
+    else:
+        print(format_stats(stats))
+    return 0

@@ -1,0 +1,118 @@
+"""Write a simulated scene as MCAP (ROS 2 types, Foxglove-ready) and/or raw TI UART bytes."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+from typing import Any, TypeVar
+
+from emfall.config import EmfallConfig, config_to_dict
+from emfall.io.recording import McapRecorder
+from emfall.io.ti import encode_frame
+from emfall.sim.scene import Scene, SceneSimulator
+from emfall.sim.truth import SimFrame
+from emfall.types import RobotState
+
+__all__ = ["TOPIC_TRUTH", "truth_message", "write_scene"]
+
+T = TypeVar("T")
+Progress = Callable[[Iterable[T], int], Iterator[T]]
+
+TOPIC_TRUTH = "/truth/objects"
+
+
+def truth_message(frame: SimFrame) -> dict[str, Any]:
+    """The ``/truth/objects`` JSON body of one simulated frame."""
+    robot = frame.truth.robot
+    return {
+        "frame_number": frame.frame.frame_number,
+        "camera_visible": frame.truth.camera_visible,
+        "objects": [o.to_json() for o in frame.truth.objects],
+        "robot": {
+            "x": round(float(robot.T_WR[0, 3]), 4),
+            "y": round(float(robot.T_WR[1, 3]), 4),
+            "vx": round(robot.vx, 4),
+            "vy": round(robot.vy, 4),
+            "wz": round(robot.wz, 4),
+        },
+        "point_kinds": [int(k) for k in frame.labels["kind"]],
+        "point_object_ids": [int(k) for k in frame.labels["object_id"]],
+    }
+
+
+def _identity(items: Iterable[Any], total: int) -> Iterator[Any]:
+    yield from items
+
+
+def write_scene(
+    scene: Scene,
+    *,
+    seed: int,
+    mcap_path: Path | None,
+    uart_path: Path | None = None,
+    demo: str = "3dpt",
+    config: EmfallConfig | None = None,
+    progress: Progress[Any] | None = None,
+) -> str:
+    """Simulate ``scene`` and write it; returns a one-line summary.
+
+    MCAP topics: ``/radar/points`` (``sensor_msgs/msg/PointCloud2``, frame_id ``radar``),
+    ``/robot/odom`` (``nav_msgs/msg/Odometry``, with drift, as a robot would report it),
+    ``/truth/objects`` (JSON) and, with ``uart_path``, ``/radar/raw`` (the TI frame bytes).
+    The UART file holds the TI frames back to back, exactly as the data port would send them.
+    """
+    if demo not in ("3dpt", "oob"):
+        raise ValueError(f"demo must be '3dpt' or 'oob'; got {demo!r}")
+    sim = SceneSimulator(scene, seed=seed)
+    wrap = progress or _identity
+    started = time.perf_counter()
+    n_frames = n_points = n_bytes = 0
+    recorder = McapRecorder(mcap_path) if mcap_path is not None else None
+    uart = uart_path.open("wb") if uart_path is not None else None
+    try:
+        if recorder is not None:
+            recorder.open()
+            recorder.write_metadata(
+                "emfall.scene",
+                {
+                    "name": scene.name,
+                    "seed": str(seed),
+                    "duration_s": str(scene.duration_s),
+                    "meta": json.dumps(scene.meta, default=str),
+                },
+            )
+            if config is not None:
+                recorder.write_metadata(
+                    "emfall.config", {"toml_dict": json.dumps(config_to_dict(config))}
+                )
+        for frame, odom, _pose in wrap(sim.steps(), scene.num_frames):
+            raw = encode_frame(frame.frame, demo=demo) if uart is not None else None
+            if uart is not None and raw is not None:
+                uart.write(raw)
+                n_bytes += len(raw)
+            if recorder is not None:
+                recorder.write_frame(frame.frame, raw=raw)
+                recorder.write_odometry(_stamped(odom, frame.frame.timestamp_s))
+                recorder.write_json(TOPIC_TRUTH, frame.frame.timestamp_s, truth_message(frame))
+            n_frames += 1
+            n_points += frame.frame.num_points
+    finally:
+        if recorder is not None:
+            recorder.close()
+        if uart is not None:
+            uart.close()
+    elapsed = time.perf_counter() - started
+    where = ", ".join(str(p) for p in (mcap_path, uart_path) if p is not None)
+    extra = f", {n_bytes} UART bytes" if uart_path is not None else ""
+    return (
+        f"simulated {scene.name}: {n_frames} frames, {n_points} points{extra} "
+        f"in {elapsed:.1f} s -> {where}"
+    )
+
+
+def _stamped(state: RobotState, t_s: float) -> RobotState:
+    if state.timestamp_s == t_s:
+        return state
+    return RobotState(t_s, state.T_WR, state.vx, state.vy, state.wz)
