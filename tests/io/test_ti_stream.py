@@ -254,3 +254,34 @@ def test_bad_constructor_arguments() -> None:
         FrameStream(max_frame_bytes=10)
     with pytest.raises(ValueError, match=r"frame_period_s must be > 0; got 0"):
         FrameStream(frame_period_s=0)
+
+
+def test_legacy_frame_after_sdk_frames_with_the_same_header_key() -> None:
+    legacy = encode_frame(RadarFrame(frame_number=8, timestamp_s=0.0, presence=1), demo="legacy")
+    stream = FrameStream(attach_target_index=False)
+    out = stream.feed(FRAMES[0] + FRAMES[1] + legacy)
+    assert [f.frame_number for f in out] == [100, 101, 8]
+    assert out[-1].presence == 1
+
+
+def test_batched_and_frame_by_frame_labelling_agree() -> None:
+    data = b"".join(
+        [
+            tracking_frame(1, 3),
+            tracking_frame(2, 2, index=[0, 1, 252]),
+            tracking_frame(3, 0, index=[4, 4]),
+            tracking_frame(4, 2, index=[]),
+            tracking_frame(5, 1, index=[9, 9]),
+        ]
+    )
+    whole = FrameStream()
+    batched = whole.feed(data) + whole.flush()
+    single = FrameStream()
+    one_by_one = feed_all(single, data, 1) + single.flush()
+    assert [f.frame_number for f in batched] == [1, 2, 3, 4, 5]
+    for a, b in zip(batched, one_by_one, strict=True):
+        assert a.points.tobytes() == b.points.tobytes()
+    assert batched[0].points["track_id"].tolist() == [0, 1, -1]
+    assert batched[1].points["track_id"].tolist() == [4, 4]
+    assert batched[3].points["track_id"].tolist() == [9, 9]
+    assert whole.index_mismatches == single.index_mismatches == 0

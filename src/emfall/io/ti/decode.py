@@ -136,7 +136,8 @@ def decode_frame(
 
         return decode_legacy_frame(data, timestamp_s=timestamp_s, frame_period_s=frame_period_s)
     header, tlvs = parse_sdk_frame(data, xwr14xx=layout == "xwr14xx")
-    return build_sdk_frame(data, header, tlvs, timestamp_s, frame_period_s)
+    found = check_sdk_tlvs(header, tlvs)
+    return build_sdk_frame(data, header, tlvs, found, timestamp_s, frame_period_s)
 
 
 def content_length(data: bytes, layout: str) -> int:
@@ -278,24 +279,88 @@ def tracks_from_wire(data: bytes, off: int, m: int) -> NDArray[np.void]:
     return out
 
 
-def build_sdk_frame(
-    data: bytes,
-    header: _Header,
-    tlvs: _Tlvs,
-    timestamp_s: float,
-    frame_period_s: float | None,
-) -> RadarFrame:
-    """Check element counts and turn the TLVs of :func:`parse_sdk_frame` into a frame."""
-    version, _, platform, frame_number, cycles, num_obj, _, subframe = header
-    found: dict[int, tuple[int, int]] = {}
-    unknown = 0
+#: ``{type: (payload_offset, payload_length)}`` of a validated frame.
+Found = dict[int, tuple[int, int]]
+
+_FIXED_SIZES: Final = {
+    wire.TLV_STATS: wire.STATS_DTYPE.itemsize,
+    wire.TLV_TEMPERATURE: wire.TEMPERATURE_WIRE_DTYPE.itemsize,
+    wire.TLV_PRESENCE: 4,
+}
+_ROW_SIZES: Final = {
+    wire.TLV_TARGET_LIST: wire.TARGET_DTYPE.itemsize,
+    wire.TLV_TARGET_HEIGHT: HEIGHT_DTYPE.itemsize,
+}
+
+
+def check_sdk_tlvs(header: _Header, tlvs: _Tlvs) -> Found:
+    """Check repeats and element counts of the TLVs listed by :func:`parse_sdk_frame`.
+
+    Returns ``{type: (payload_offset, payload_length)}``; after this, building the frame
+    cannot fail.
+    """
+    num_obj = header[5]
+    found: Found = {}
     for tlv_type, off, length in tlvs:
         if tlv_type in found:
             raise FrameDecodeError(f"TLV {tlv_type} appears twice", off - 8)
         found[tlv_type] = (off, length)
+    for tlv_type, (off, length) in found.items():
+        if tlv_type == wire.TLV_DETECTED_POINTS:
+            if length != 16 * num_obj:
+                raise _size_error(
+                    tlv_type, length, f"16 bytes × numDetectedObj {num_obj} = {16 * num_obj}", off
+                )
+        elif tlv_type == wire.TLV_SIDE_INFO:
+            if wire.TLV_DETECTED_POINTS not in found:
+                if length:
+                    raise FrameDecodeError(
+                        f"TLV 7 holds {length} bytes of side info but the frame has no TLV 1",
+                        off - 8,
+                    )
+            elif length != 4 * num_obj:
+                raise _size_error(
+                    tlv_type, length, f"4 bytes × numDetectedObj {num_obj} = {4 * num_obj}", off
+                )
+        elif tlv_type == wire.TLV_COMPRESSED_POINTS:
+            if length < 20 or (length - 20) % 8:
+                raise _size_error(tlv_type, length, "20 + 8 × N", off)
+        elif tlv_type in (wire.TLV_RANGE_PROFILE, wire.TLV_NOISE_PROFILE):
+            if length % 2:
+                raise _size_error(tlv_type, length, "an even number (uint16 bins)", off)
+        elif tlv_type in _FIXED_SIZES:
+            if length != _FIXED_SIZES[tlv_type]:
+                raise _size_error(tlv_type, length, str(_FIXED_SIZES[tlv_type]), off)
+        elif tlv_type in _ROW_SIZES and length % _ROW_SIZES[tlv_type]:
+            raise _size_error(tlv_type, length, f"a multiple of {_ROW_SIZES[tlv_type]}", off)
+    return found
 
-    points = empty_points()
-    tracks = empty_tracks()
+
+def sdk_point_count(header: _Header, found: Found) -> int:
+    """Number of points a validated frame carries (TLV 1 or TLV 1020)."""
+    if wire.TLV_DETECTED_POINTS in found:
+        return header[5]
+    cp = found.get(wire.TLV_COMPRESSED_POINTS)
+    return 0 if cp is None else (cp[1] - 20) // 8
+
+
+def build_sdk_frame(
+    data: bytes,
+    header: _Header,
+    tlvs: _Tlvs,
+    found: Found,
+    timestamp_s: float,
+    frame_period_s: float | None,
+    points: NDArray[np.void] | None = None,
+    tracks: NDArray[np.void] | None = None,
+) -> RadarFrame:
+    """Turn a frame validated by :func:`parse_sdk_frame` and :func:`check_sdk_tlvs` into a
+    ``RadarFrame``. ``points`` / ``tracks`` (already decoded, e.g. in a batch) replace
+    TLV 1 / 1020 and TLV 1010."""
+    version, _, platform, frame_number, cycles, num_obj, _, subframe = header
+    decode_tracks = tracks is None
+    if tracks is None:
+        tracks = empty_tracks()
     heights = empty_heights()
     presence: int | None = None
     target_index: NDArray[np.uint8] | None = None
@@ -303,67 +368,37 @@ def build_sdk_frame(
     noise_profile: NDArray[np.uint16] | None = None
     stats: NDArray[np.void] | None = None
     temperature: NDArray[np.void] | None = None
-
+    unknown = 0
+    decode_points = points is None
     for tlv_type, (off, length) in found.items():
         if tlv_type == wire.TLV_DETECTED_POINTS:
-            if length != 16 * num_obj:
-                raise _size_error(
-                    tlv_type, length, f"16 bytes × numDetectedObj {num_obj} = {16 * num_obj}", off
-                )
-            side = found.get(wire.TLV_SIDE_INFO)
-            if side is not None and side[1] != 4 * num_obj:
-                raise _size_error(
-                    wire.TLV_SIDE_INFO,
-                    side[1],
-                    f"4 bytes × numDetectedObj {num_obj} = {4 * num_obj}",
-                    side[0],
-                )
-            if num_obj:
+            if decode_points and num_obj:
+                side = found.get(wire.TLV_SIDE_INFO)
                 points = oob_points(data, off, num_obj, None if side is None else side[0])
         elif tlv_type == wire.TLV_SIDE_INFO:
-            if wire.TLV_DETECTED_POINTS not in found and length:
-                raise FrameDecodeError(
-                    f"TLV 7 holds {length} bytes of side info but the frame has no TLV 1",
-                    off - 8,
-                )
+            pass
         elif tlv_type == wire.TLV_COMPRESSED_POINTS:
-            if length < 20 or (length - 20) % 8:
-                raise _size_error(tlv_type, length, "20 + 8 × N", off)
-            n = (length - 20) // 8
-            if n:
-                points = compressed_points(data, off, n)
+            if decode_points and length > 20:
+                points = compressed_points(data, off, (length - 20) // 8)
         elif tlv_type in (wire.TLV_RANGE_PROFILE, wire.TLV_NOISE_PROFILE):
-            if length % 2:
-                raise _size_error(tlv_type, length, "an even number (uint16 bins)", off)
             profile = np.frombuffer(data, "<u2", length // 2, off).copy()
             if tlv_type == wire.TLV_RANGE_PROFILE:
                 range_profile = profile
             else:
                 noise_profile = profile
         elif tlv_type == wire.TLV_STATS:
-            if length != wire.STATS_DTYPE.itemsize:
-                raise _size_error(tlv_type, length, str(wire.STATS_DTYPE.itemsize), off)
             stats = np.frombuffer(data, wire.STATS_DTYPE, 1, off).copy()
         elif tlv_type == wire.TLV_TEMPERATURE:
-            size = wire.TEMPERATURE_WIRE_DTYPE.itemsize
-            if length != size:
-                raise _size_error(tlv_type, length, str(size), off)
             temperature = np.frombuffer(data, wire.TEMPERATURE_WIRE_DTYPE, 1, off).copy()
         elif tlv_type == wire.TLV_TARGET_LIST:
-            size = wire.TARGET_DTYPE.itemsize
-            if length % size:
-                raise _size_error(tlv_type, length, f"a multiple of {size}", off)
-            tracks = tracks_from_wire(data, off, length // size)
+            if decode_tracks:
+                tracks = tracks_from_wire(data, off, length // wire.TARGET_DTYPE.itemsize)
         elif tlv_type == wire.TLV_TARGET_INDEX:
             target_index = np.frombuffer(data, np.uint8, length, off).copy()
         elif tlv_type == wire.TLV_TARGET_HEIGHT:
-            size = HEIGHT_DTYPE.itemsize
-            if length % size:
-                raise _size_error(tlv_type, length, f"a multiple of {size}", off)
-            heights = np.frombuffer(data, HEIGHT_DTYPE, length // size, off).copy()
+            heights = np.frombuffer(data, HEIGHT_DTYPE, length // HEIGHT_DTYPE.itemsize, off)
+            heights = heights.copy()
         elif tlv_type == wire.TLV_PRESENCE:
-            if length != 4:
-                raise _size_error(tlv_type, length, "4", off)
             presence = _U32.unpack_from(data, off)[0]
         else:
             unknown += 1
@@ -371,7 +406,7 @@ def build_sdk_frame(
     return RadarFrame(
         frame_number=frame_number,
         timestamp_s=timestamp_s,
-        points=points,
+        points=empty_points() if points is None else points,
         tracks=tracks,
         heights=heights,
         presence=presence,

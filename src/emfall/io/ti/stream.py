@@ -24,6 +24,11 @@ Out-of-box streams (TLV 1 / 7) are released at once. Labels are attached only wh
 are consecutive and the label count equals the point count; otherwise ``index_mismatches``
 is incremented and the points stay unlabelled.
 
+Speed: the frames completed by one ``feed`` call are validated one by one, then their points
+(and TLV 1010 targets) are decoded together in one vectorised pass; each frame's arrays
+are read-only slices of the shared result. Feeding big chunks (file replay) is therefore
+much faster per byte than feeding serial-sized reads.
+
 Timestamps: with ``clock`` each frame gets ``clock()`` at the moment its last byte arrived;
 with ``frame_period_s`` (and no clock) frame k gets ``start_s + period × (frame-number steps)``
 (deterministic, for replaying files); with neither, ``time.monotonic()``.
@@ -37,11 +42,25 @@ from collections.abc import Callable
 from typing import Final
 
 import numpy as np
+from numpy.typing import NDArray
 
 from emfall.errors import FrameDecodeError
 from emfall.io.ti import wire
-from emfall.io.ti.decode import BytesLike, Layout, content_length, decode_frame, detect_layout
-from emfall.types import RadarFrame
+from emfall.io.ti.decode import (
+    BytesLike,
+    Found,
+    Layout,
+    build_sdk_frame,
+    check_sdk_tlvs,
+    compressed_points,
+    content_length,
+    detect_layout,
+    oob_points,
+    parse_sdk_frame,
+    tracks_from_wire,
+)
+from emfall.io.ti.legacy import decode_legacy_frame
+from emfall.types import RadarFrame, empty_points
 
 __all__ = ["FrameStream"]
 
@@ -55,6 +74,130 @@ def _magic_prefix_at_tail(buf: bytearray, lo: int, hi: int, n: int) -> bool:
     """Whether ``buf[m:n]`` is a proper prefix of the magic word for some ``lo <= m < hi``."""
     magic = wire.MAGIC
     return any(magic.startswith(buf[m:n]) for m in range(lo, min(hi, n)))
+
+
+def _track_ids(index: NDArray[np.uint8]) -> NDArray[np.int16]:
+    """TLV 1011 values → ``track_id``: 0..249 kept, 250..255 (not a track) → -1."""
+    track_id = index.astype(np.int16)
+    track_id[index >= wire.TARGET_INDEX_FIRST_SPECIAL] = -1
+    return track_id
+
+
+class _Item:
+    """One validated frame of a ``feed`` call, before it is built."""
+
+    __slots__ = (
+        "data",
+        "found",
+        "frame",
+        "frame_number",
+        "header",
+        "layout",
+        "points",
+        "steps",
+        "timestamp_s",
+        "tlvs",
+    )
+
+    def __init__(
+        self, data: bytes, layout: str, frame_number: int, steps: int, timestamp_s: float
+    ) -> None:
+        self.data = data
+        self.layout = layout
+        self.frame_number = frame_number
+        self.steps = steps
+        self.timestamp_s = timestamp_s
+        self.frame: RadarFrame | None = None  # legacy frames are decoded at once
+        self.header: tuple[int, int, int, int, int, int, int, int] = (0,) * 8
+        self.tlvs: list[tuple[int, int, int]] = []
+        self.found: Found = {}
+        self.points: NDArray[np.void] | None = None
+
+
+def _batch_points(items: list[_Item]) -> list[NDArray[np.void] | None]:
+    """Points of SDK frames, decoded in one vectorised pass per point format.
+
+    Frames whose TLV 1020 unit headers differ, or out-of-box frames some of which lack
+    TLV 7, fall back to one pass per frame. Each frame gets a slice of the shared array.
+    """
+    out: list[NDArray[np.void] | None] = [None] * len(items)
+    compressed = []
+    cartesian = []
+    for k, item in enumerate(items):
+        found = item.found
+        if wire.TLV_DETECTED_POINTS in found:
+            if item.header[5]:
+                cartesian.append(k)
+        elif wire.TLV_COMPRESSED_POINTS in found and found[wire.TLV_COMPRESSED_POINTS][1] > 20:
+            compressed.append(k)
+    if compressed:
+        spans = [items[k].found[wire.TLV_COMPRESSED_POINTS] for k in compressed]
+        units = {
+            items[k].data[off : off + 20] for k, (off, _) in zip(compressed, spans, strict=True)
+        }
+        if len(units) == 1:
+            joined = units.pop() + b"".join(
+                items[k].data[off + 20 : off + length]
+                for k, (off, length) in zip(compressed, spans, strict=True)
+            )
+            counts = [(length - 20) // 8 for _, length in spans]
+            _split_into(out, compressed, counts, compressed_points(joined, 0, sum(counts)))
+        else:
+            for k, (off, length) in zip(compressed, spans, strict=True):
+                out[k] = compressed_points(items[k].data, off, (length - 20) // 8)
+    if cartesian:
+        if all(wire.TLV_SIDE_INFO in items[k].found for k in cartesian):
+            counts = [items[k].header[5] for k in cartesian]
+            xyz = b"".join(
+                items[k].data[off : off + length]
+                for k in cartesian
+                for off, length in (items[k].found[wire.TLV_DETECTED_POINTS],)
+            )
+            side = b"".join(
+                items[k].data[off : off + length]
+                for k in cartesian
+                for off, length in (items[k].found[wire.TLV_SIDE_INFO],)
+            )
+            _split_into(out, cartesian, counts, oob_points(xyz + side, 0, sum(counts), len(xyz)))
+        else:
+            for k in cartesian:
+                found = items[k].found
+                side_tlv = found.get(wire.TLV_SIDE_INFO)
+                out[k] = oob_points(
+                    items[k].data,
+                    found[wire.TLV_DETECTED_POINTS][0],
+                    items[k].header[5],
+                    None if side_tlv is None else side_tlv[0],
+                )
+    return out
+
+
+def _batch_tracks(items: list[_Item]) -> list[NDArray[np.void] | None]:
+    """TLV 1010 targets of SDK frames, converted in one pass (``None``: frame has none)."""
+    where = [k for k, item in enumerate(items) if wire.TLV_TARGET_LIST in item.found]
+    out: list[NDArray[np.void] | None] = [None] * len(items)
+    if not where:
+        return out
+    spans = [items[k].found[wire.TLV_TARGET_LIST] for k in where]
+    joined = b"".join(
+        items[k].data[off : off + length] for k, (off, length) in zip(where, spans, strict=True)
+    )
+    size = wire.TARGET_DTYPE.itemsize
+    counts = [length // size for _, length in spans]
+    _split_into(out, where, counts, tracks_from_wire(joined, 0, len(joined) // size))
+    return out
+
+
+def _split_into(
+    out: list[NDArray[np.void] | None],
+    where: list[int],
+    counts: list[int],
+    points: NDArray[np.void],
+) -> None:
+    start = 0
+    for k, count in zip(where, counts, strict=True):
+        out[k] = points[start : start + count]
+        start += count
 
 
 class FrameStream:
@@ -114,6 +257,7 @@ class FrameStream:
         self._max = max_frame_bytes
         self._attach = attach_target_index
         self._buf = bytearray()
+        self._layouts: dict[bytes, str] = {}
         self._held: RadarFrame | None = None
         self._tracking = False
         self._start_s = start_s
@@ -141,6 +285,7 @@ class FrameStream:
         buf = self._buf
         buf += chunk
         out: list[RadarFrame] = []
+        items: list[_Item] = []
         n = len(buf)
         pos = 0
         magic = wire.MAGIC
@@ -195,17 +340,20 @@ class FrameStream:
                 break  # a magic word may be starting inside the frame: wait for more bytes
             data = bytes(buf[start:end])
             try:
-                frame, layout = self._decode(data)
-                if inner >= 0 and content_length(data, layout) > inner - start:
+                item = self._validate(data)
+                if inner >= 0 and content_length(data, item.layout) > inner - start:
                     raise FrameDecodeError("frame cut short by the next magic word", inner - start)
             except FrameDecodeError as error:
                 self._reject(error)
                 pos = start + 1
                 continue
+            self._commit(item)
+            items.append(item)
             # Cut short in its padding only: the frame is whole; resume at the next one.
             pos = end if inner < 0 else inner
-            self._release(frame, layout, out)
         del buf[:pos]
+        for frame, layout, labelled in self._build(items):
+            self._release(frame, layout, out, labelled)
         return out
 
     def flush(self) -> list[RadarFrame]:
@@ -275,8 +423,18 @@ class FrameStream:
         # A radar restart or a wild jump advances one period: time never goes back.
         return self._steps + (step if 1 <= step <= 10_000 else 1)
 
-    def _decode(self, data: bytes) -> tuple[RadarFrame, str]:
-        layout = detect_layout(data) if self._layout == "auto" else self._layout
+    def _validate(self, data: bytes) -> _Item:
+        """Check one complete candidate frame; nothing is committed yet."""
+        if self._layout == "auto":
+            # Frames from one firmware share version and platform: detect once per pair.
+            key = data[8:12] + data[16:20]
+            cached = self._layouts.get(key)
+            layout = cached or detect_layout(data)
+            if cached is None and layout != "legacy" and len(self._layouts) < 16:
+                self._layouts[key] = layout
+        else:
+            cached = None
+            layout = self._layout
         frame_number = _U32.unpack_from(data, 20)[0]
         steps = self._period_steps(frame_number)
         if self._clock is not None:
@@ -285,25 +443,86 @@ class FrameStream:
             t = self._start_s + self._frame_period_s * steps
         else:
             t = time.monotonic()
+        item = _Item(data, layout, frame_number, steps, t)
+        if layout == "legacy":
+            try:
+                item.frame = decode_legacy_frame(
+                    data, timestamp_s=t, frame_period_s=self._frame_period_s
+                )
+                return item
+            except FrameDecodeError:
+                if self._layout != "auto":
+                    raise
+                item.layout = "sdk"  # a 1-in-65536 checksum collision on an SDK 3.x frame
         try:
-            frame = decode_frame(
-                data, timestamp_s=t, frame_period_s=self._frame_period_s, layout=layout
-            )
+            header, tlvs = parse_sdk_frame(data, xwr14xx=item.layout == "xwr14xx")
+            item.found = check_sdk_tlvs(header, tlvs)
         except FrameDecodeError:
-            if self._layout != "auto" or layout != "legacy":
+            if cached is None or detect_layout(data) != "legacy":
                 raise
-            # a 1-in-65536 legacy-checksum collision on an SDK 3.x frame
-            layout = "sdk"
-            frame = decode_frame(
-                data, timestamp_s=t, frame_period_s=self._frame_period_s, layout=layout
+            # a legacy frame sharing version and platform with the SDK frames seen before
+            item.layout = "legacy"
+            item.frame = decode_legacy_frame(
+                data, timestamp_s=item.timestamp_s, frame_period_s=self._frame_period_s
             )
-        self._steps = steps
-        self._last_frame_number = frame_number
-        self.frames_decoded += 1
-        self.tlvs_skipped += frame.unknown_tlvs
-        return frame, layout
+            return item
+        item.header = header
+        item.tlvs = tlvs
+        return item
 
-    def _release(self, frame: RadarFrame, layout: str, out: list[RadarFrame]) -> None:
+    def _commit(self, item: _Item) -> None:
+        self._steps = item.steps
+        self._last_frame_number = item.frame_number
+        self.frames_decoded += 1
+
+    def _build(self, items: list[_Item]) -> list[tuple[RadarFrame, str, bool]]:
+        """Decode a feed's frames together: one vectorised pass over all their points."""
+        sdk = [item for item in items if item.frame is None]
+        points = _batch_points(sdk)
+        for item, pts in zip(sdk, points, strict=True):
+            item.points = pts
+        tracks = _batch_tracks(sdk)
+        # TLV 1011 of frame k labels frame k-1: apply within the batch before building.
+        labelled = [False] * len(items)
+        for k in range(1, len(items)):
+            prev, nxt = items[k - 1], items[k]
+            if prev.frame is not None or nxt.frame is not None or not self._attach:
+                continue
+            labelled[k] = True
+            index = nxt.found.get(wire.TLV_TARGET_INDEX)
+            if index is None:
+                continue
+            prev_points = prev.points
+            n_prev = 0 if prev_points is None else prev_points.shape[0]
+            consecutive = ((nxt.frame_number - prev.frame_number) & 0xFFFFFFFF) == 1
+            if not consecutive or index[1] != n_prev:
+                self.index_mismatches += 1
+                continue
+            if prev_points is not None and n_prev:
+                raw = np.frombuffer(nxt.data, np.uint8, index[1], index[0])
+                prev_points["track_id"] = _track_ids(raw)
+        out = []
+        sdk_tracks = iter(tracks)
+        for item, done in zip(items, labelled, strict=True):
+            frame = item.frame
+            if frame is None:
+                frame = build_sdk_frame(
+                    item.data,
+                    item.header,
+                    item.tlvs,
+                    item.found,
+                    item.timestamp_s,
+                    self._frame_period_s,
+                    empty_points() if item.points is None else item.points,
+                    next(sdk_tracks),
+                )
+            self.tlvs_skipped += frame.unknown_tlvs
+            out.append((frame, item.layout, done))
+        return out
+
+    def _release(
+        self, frame: RadarFrame, layout: str, out: list[RadarFrame], labelled: bool
+    ) -> None:
         if not self._attach:
             out.append(frame)
             return
@@ -320,7 +539,7 @@ class FrameStream:
             out.append(frame)
             return
         if held is not None:
-            out.append(self._label(held, frame))
+            out.append(held if labelled else self._label(held, frame))
         self._held = frame
 
     def _label(self, prev: RadarFrame, nxt: RadarFrame) -> RadarFrame:
@@ -334,7 +553,5 @@ class FrameStream:
         if not prev.num_points:
             return prev
         points = prev.points.copy()
-        track_id = index.astype(np.int16)
-        track_id[index >= wire.TARGET_INDEX_FIRST_SPECIAL] = -1
-        points["track_id"] = track_id
+        points["track_id"] = _track_ids(index)
         return prev.with_points(points)
