@@ -49,12 +49,13 @@ class SpeciesSize:
     tail_length_m: float
     walk_stride_hz: float
     trot_stride_hz: float
+    head_pitch_rad: float = 0.35
 
 
 SPECIES: dict[str, SpeciesSize] = {
     "cat": SpeciesSize(0.25, 0.32, 0.06, 0.12, 0.25, 1.3, 2.6),
     "small_dog": SpeciesSize(0.32, 0.36, 0.075, 0.14, 0.15, 1.4, 2.6),
-    "medium_dog": SpeciesSize(0.42, 0.55, 0.11, 0.2, 0.25, 1.1, 2.2),
+    "medium_dog": SpeciesSize(0.45, 0.55, 0.11, 0.2, 0.25, 1.1, 2.2, 0.15),
 }
 
 # Joints: 0 hip (rear trunk end), 1 shoulder (front), 2 head end, 3 tail end,
@@ -103,7 +104,7 @@ def _pet_fk(q: F64, size: SpeciesSize) -> F64:
     w = 0.7 * size.body_radius_m
     drop = np.array([0.0, 0.0, 0.5 * size.body_radius_m])
     tops = (j[:, 1] + w * left, j[:, 1] - w * left, j[:, 0] + w * left, j[:, 0] - w * left)
-    leg = size.shoulder_m - 0.5 * size.body_radius_m
+    leg = size.shoulder_m - 1.5 * size.body_radius_m
     for k, top in enumerate(tops):
         swing, fold = q[:, 7 + k], q[:, 11 + k]
         # A folding leg shortens and swings its paw under the trunk (back for the front
@@ -123,8 +124,8 @@ def _pet_fk(q: F64, size: SpeciesSize) -> F64:
 def _standing(size: SpeciesSize, xy: F64, yaw: float) -> F64:
     q = np.zeros(_NQ)
     q[_X], q[_Y], q[_YAW] = xy[0], xy[1], yaw
-    q[_Z] = size.shoulder_m - 0.5 * size.body_radius_m + 0.02
-    q[_HEAD] = 0.35
+    q[_Z] = size.shoulder_m - size.body_radius_m  # the withers are the top of the trunk
+    q[_HEAD] = size.head_pitch_rad
     q[_TAIL] = 0.3
     return q
 
@@ -166,7 +167,7 @@ class PetScript:
         self.species: Species = species
         self._rng = np.random.default_rng(seed)
         base = SPECIES[species]
-        k = float(self._rng.uniform(0.93, 1.07))
+        k = float(self._rng.uniform(0.95, 1.05))
         self.size = SpeciesSize(
             base.shoulder_m * k,
             base.body_length_m * k,
@@ -175,6 +176,7 @@ class PetScript:
             base.tail_length_m,
             base.walk_stride_hz,
             base.trot_stride_hz,
+            base.head_pitch_rad,
         )
         self._surface = float(start_surface_m)
         self._check_height(self._surface, "start_surface_m")
@@ -243,7 +245,7 @@ class PetScript:
         stride = speed_mps / f
         stance = 0.5 if trot else 0.65
         phases = _TROT_PHASE if trot else _WALK_PHASE
-        leg = size.shoulder_m - 0.5 * size.body_radius_m
+        leg = size.shoulder_m - 1.5 * size.body_radius_m
         base = _standing(size, p0, yaw1)
         t_turn = min(duration, 0.2 + abs(yaw1 - yaw0) / 4.0)
 
@@ -464,8 +466,8 @@ class Pet:
         j = _pet_fk(q, self.script.size)
         centre = 0.5 * (j[:, 0] + j[:, 1])
         vel = (centre[n:] - centre[:n]) / self.dt_s
-        top = (j[n:, :, 2].max(axis=1)) + self.script.size.body_radius_m * 0.5
-        top = np.maximum(top, centre[n:, 2] + self.script.size.body_radius_m)
+        za, zb = j[n:, _SEG_A, 2], j[n:, _SEG_B, 2]
+        top = (np.maximum(za, zb) + self._radii).max(axis=1)
         return [
             ObjectTruth(
                 object_id=self.object_id,
