@@ -42,22 +42,18 @@ from collections.abc import Callable
 from typing import Final
 
 import numpy as np
-from numpy.typing import NDArray
 
 from emfall.errors import FrameDecodeError
 from emfall.io.ti import wire
+from emfall.io.ti.batch import Item, batch_points, batch_tracks, track_ids
 from emfall.io.ti.decode import (
     BytesLike,
-    Found,
     Layout,
     build_sdk_frame,
     check_sdk_tlvs,
-    compressed_points,
     content_length,
     detect_layout,
-    oob_points,
     parse_sdk_frame,
-    tracks_from_wire,
 )
 from emfall.io.ti.legacy import decode_legacy_frame
 from emfall.types import RadarFrame, empty_points
@@ -74,130 +70,6 @@ def _magic_prefix_at_tail(buf: bytearray, lo: int, hi: int, n: int) -> bool:
     """Whether ``buf[m:n]`` is a proper prefix of the magic word for some ``lo <= m < hi``."""
     magic = wire.MAGIC
     return any(magic.startswith(buf[m:n]) for m in range(lo, min(hi, n)))
-
-
-def _track_ids(index: NDArray[np.uint8]) -> NDArray[np.int16]:
-    """TLV 1011 values → ``track_id``: 0..249 kept, 250..255 (not a track) → -1."""
-    track_id = index.astype(np.int16)
-    track_id[index >= wire.TARGET_INDEX_FIRST_SPECIAL] = -1
-    return track_id
-
-
-class _Item:
-    """One validated frame of a ``feed`` call, before it is built."""
-
-    __slots__ = (
-        "data",
-        "found",
-        "frame",
-        "frame_number",
-        "header",
-        "layout",
-        "points",
-        "steps",
-        "timestamp_s",
-        "tlvs",
-    )
-
-    def __init__(
-        self, data: bytes, layout: str, frame_number: int, steps: int, timestamp_s: float
-    ) -> None:
-        self.data = data
-        self.layout = layout
-        self.frame_number = frame_number
-        self.steps = steps
-        self.timestamp_s = timestamp_s
-        self.frame: RadarFrame | None = None  # legacy frames are decoded at once
-        self.header: tuple[int, int, int, int, int, int, int, int] = (0,) * 8
-        self.tlvs: list[tuple[int, int, int]] = []
-        self.found: Found = {}
-        self.points: NDArray[np.void] | None = None
-
-
-def _batch_points(items: list[_Item]) -> list[NDArray[np.void] | None]:
-    """Points of SDK frames, decoded in one vectorised pass per point format.
-
-    Frames whose TLV 1020 unit headers differ, or out-of-box frames some of which lack
-    TLV 7, fall back to one pass per frame. Each frame gets a slice of the shared array.
-    """
-    out: list[NDArray[np.void] | None] = [None] * len(items)
-    compressed = []
-    cartesian = []
-    for k, item in enumerate(items):
-        found = item.found
-        if wire.TLV_DETECTED_POINTS in found:
-            if item.header[5]:
-                cartesian.append(k)
-        elif wire.TLV_COMPRESSED_POINTS in found and found[wire.TLV_COMPRESSED_POINTS][1] > 20:
-            compressed.append(k)
-    if compressed:
-        spans = [items[k].found[wire.TLV_COMPRESSED_POINTS] for k in compressed]
-        units = {
-            items[k].data[off : off + 20] for k, (off, _) in zip(compressed, spans, strict=True)
-        }
-        if len(units) == 1:
-            joined = units.pop() + b"".join(
-                items[k].data[off + 20 : off + length]
-                for k, (off, length) in zip(compressed, spans, strict=True)
-            )
-            counts = [(length - 20) // 8 for _, length in spans]
-            _split_into(out, compressed, counts, compressed_points(joined, 0, sum(counts)))
-        else:
-            for k, (off, length) in zip(compressed, spans, strict=True):
-                out[k] = compressed_points(items[k].data, off, (length - 20) // 8)
-    if cartesian:
-        if all(wire.TLV_SIDE_INFO in items[k].found for k in cartesian):
-            counts = [items[k].header[5] for k in cartesian]
-            xyz = b"".join(
-                items[k].data[off : off + length]
-                for k in cartesian
-                for off, length in (items[k].found[wire.TLV_DETECTED_POINTS],)
-            )
-            side = b"".join(
-                items[k].data[off : off + length]
-                for k in cartesian
-                for off, length in (items[k].found[wire.TLV_SIDE_INFO],)
-            )
-            _split_into(out, cartesian, counts, oob_points(xyz + side, 0, sum(counts), len(xyz)))
-        else:
-            for k in cartesian:
-                found = items[k].found
-                side_tlv = found.get(wire.TLV_SIDE_INFO)
-                out[k] = oob_points(
-                    items[k].data,
-                    found[wire.TLV_DETECTED_POINTS][0],
-                    items[k].header[5],
-                    None if side_tlv is None else side_tlv[0],
-                )
-    return out
-
-
-def _batch_tracks(items: list[_Item]) -> list[NDArray[np.void] | None]:
-    """TLV 1010 targets of SDK frames, converted in one pass (``None``: frame has none)."""
-    where = [k for k, item in enumerate(items) if wire.TLV_TARGET_LIST in item.found]
-    out: list[NDArray[np.void] | None] = [None] * len(items)
-    if not where:
-        return out
-    spans = [items[k].found[wire.TLV_TARGET_LIST] for k in where]
-    joined = b"".join(
-        items[k].data[off : off + length] for k, (off, length) in zip(where, spans, strict=True)
-    )
-    size = wire.TARGET_DTYPE.itemsize
-    counts = [length // size for _, length in spans]
-    _split_into(out, where, counts, tracks_from_wire(joined, 0, len(joined) // size))
-    return out
-
-
-def _split_into(
-    out: list[NDArray[np.void] | None],
-    where: list[int],
-    counts: list[int],
-    points: NDArray[np.void],
-) -> None:
-    start = 0
-    for k, count in zip(where, counts, strict=True):
-        out[k] = points[start : start + count]
-        start += count
 
 
 class FrameStream:
@@ -285,7 +157,7 @@ class FrameStream:
         buf = self._buf
         buf += chunk
         out: list[RadarFrame] = []
-        items: list[_Item] = []
+        items: list[Item] = []
         n = len(buf)
         pos = 0
         magic = wire.MAGIC
@@ -423,7 +295,7 @@ class FrameStream:
         # A radar restart or a wild jump advances one period: time never goes back.
         return self._steps + (step if 1 <= step <= 10_000 else 1)
 
-    def _validate(self, data: bytes) -> _Item:
+    def _validate(self, data: bytes) -> Item:
         """Check one complete candidate frame; nothing is committed yet."""
         if self._layout == "auto":
             # Frames from one firmware share version and platform: detect once per pair.
@@ -443,7 +315,7 @@ class FrameStream:
             t = self._start_s + self._frame_period_s * steps
         else:
             t = time.monotonic()
-        item = _Item(data, layout, frame_number, steps, t)
+        item = Item(data, layout, frame_number, steps, t)
         if layout == "legacy":
             try:
                 item.frame = decode_legacy_frame(
@@ -470,18 +342,18 @@ class FrameStream:
         item.tlvs = tlvs
         return item
 
-    def _commit(self, item: _Item) -> None:
+    def _commit(self, item: Item) -> None:
         self._steps = item.steps
         self._last_frame_number = item.frame_number
         self.frames_decoded += 1
 
-    def _build(self, items: list[_Item]) -> list[tuple[RadarFrame, str, bool]]:
+    def _build(self, items: list[Item]) -> list[tuple[RadarFrame, str, bool]]:
         """Decode a feed's frames together: one vectorised pass over all their points."""
         sdk = [item for item in items if item.frame is None]
-        points = _batch_points(sdk)
+        points = batch_points(sdk)
         for item, pts in zip(sdk, points, strict=True):
             item.points = pts
-        tracks = _batch_tracks(sdk)
+        tracks = batch_tracks(sdk)
         # TLV 1011 of frame k labels frame k-1: apply within the batch before building.
         labelled = [False] * len(items)
         for k in range(1, len(items)):
@@ -500,7 +372,7 @@ class FrameStream:
                 continue
             if prev_points is not None and n_prev:
                 raw = np.frombuffer(nxt.data, np.uint8, index[1], index[0])
-                prev_points["track_id"] = _track_ids(raw)
+                prev_points["track_id"] = track_ids(raw)
         out = []
         sdk_tracks = iter(tracks)
         for item, done in zip(items, labelled, strict=True):
@@ -553,5 +425,5 @@ class FrameStream:
         if not prev.num_points:
             return prev
         points = prev.points.copy()
-        points["track_id"] = _track_ids(index)
+        points["track_id"] = track_ids(index)
         return prev.with_points(points)
