@@ -196,6 +196,7 @@ class Script:
         self._stand_xy = xy.copy()
         self._clips: list[tuple[float, Clip]] = []
         self._falls: list[FallTimes] = []
+        self._starts: F64 | None = None
         self.duration_s = 0.0
 
     # -------------------------------------------------------------- bookkeeping
@@ -428,7 +429,9 @@ class Script:
         return ScriptEvents(tuple(out), tuple(self._falls))
 
     def _index(self, t_s: F64) -> NDArray[np.intp]:
-        starts = np.array([t0 for t0, _ in self._clips])
+        if self._starts is None or self._starts.shape[0] != len(self._clips):
+            self._starts = np.array([t0 for t0, _ in self._clips])
+        starts = self._starts
         return np.clip(np.searchsorted(starts, t_s, side="right") - 1, 0, len(starts) - 1)
 
     def params(self, t_s: ArrayLike) -> F64:
@@ -439,10 +442,14 @@ class Script:
             out[:] = self._pose
         else:
             idx = self._index(t)
-            for i in np.unique(idx):
-                t0, clip = self._clips[int(i)]
-                sel = idx == i
-                out[sel] = clip.params(t[sel] - t0)
+            if idx[0] == idx[-1] and (t.shape[0] <= 2 or np.all(idx == idx[0])):
+                t0, clip = self._clips[int(idx[0])]
+                out[:] = clip.params(t - t0)
+            else:
+                for i in np.unique(idx):
+                    t0, clip = self._clips[int(i)]
+                    sel = idx == i
+                    out[sel] = clip.params(t[sel] - t0)
         s = self.subject
         out[:, P.BREATH] += s.breath_amp_m * np.sin(2 * np.pi * s.breath_hz * t)
         return out
@@ -512,8 +519,21 @@ class Person:
         return hit
 
     def truth(self, t_s: float) -> ObjectTruth:
-        """Ground truth at time ``t_s``."""
-        return self.truths(np.array([t_s]))[0]
+        """Ground truth at time ``t_s`` (shares the pose cache with ``scatterers``)."""
+        q, j = self._pair(float(t_s))
+        com = self.body.centre_of_mass(j)
+        activity, phase = self.script.label(float(t_s))
+        return ObjectTruth(
+            object_id=self.object_id,
+            kind="person",
+            activity=activity,
+            fall_phase=phase,
+            centre=com[1],
+            velocity=(com[1] - com[0]) / self.dt_s,
+            top_z=float(self.body.top_z(j[1:])[0]),
+            heading_rad=float(q[1, P.YAW]),
+            subject_id=self.subject.subject_id,
+        )
 
     def truths(self, t_s: ArrayLike) -> list[ObjectTruth]:
         """Ground truth at many times ``t_s`` ``(T,)``, evaluated in one vectorised pass."""

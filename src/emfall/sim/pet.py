@@ -448,6 +448,7 @@ class Pet:
         per_area = _PER_AREA_HUMAN * FUR_FACTOR
         self._rcs_per_area_cand = per_area / _SEG_COUNT.astype(np.float64)
         self._breathes = self._segment == 0
+        self._cache: dict[float, tuple[F64, F64]] = {}
 
     @property
     def duration_s(self) -> float:
@@ -483,16 +484,38 @@ class Pet:
             for k in range(n)
         ]
 
+    def _pair(self, t_s: float) -> tuple[F64, F64]:
+        hit = self._cache.get(t_s)
+        if hit is None:
+            q = self.script.params(np.array([t_s - self.dt_s, t_s]))
+            hit = (q, _pet_fk(q, self.script.size))
+            if len(self._cache) >= 4:
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[t_s] = hit
+        return hit
+
     def truth(self, t_s: float) -> ObjectTruth:
-        """Ground truth at ``t_s``."""
-        return self.truths(np.array([t_s]))[0]
+        """Ground truth at ``t_s`` (shares the pose cache with ``scatterers``)."""
+        q, j = self._pair(float(t_s))
+        centre = 0.5 * (j[:, 0] + j[:, 1])
+        top = (np.maximum(j[1, _SEG_A, 2], j[1, _SEG_B, 2]) + self._radii).max()
+        return ObjectTruth(
+            object_id=self.object_id,
+            kind="pet",
+            activity=self.script.activity(float(t_s)),
+            fall_phase="none",
+            centre=centre[1],
+            velocity=(centre[1] - centre[0]) / self.dt_s,
+            top_z=float(top),
+            heading_rad=float(q[1, _YAW]),
+            subject_id=self.species,
+        )
 
     def scatterers(
         self, t_s: float, radar_position_w: ArrayLike, rng: np.random.Generator
     ) -> Scatterers:
         """Scattering candidates at ``t_s`` on the side facing ``radar_position_w``."""
-        q = self.script.params(np.array([t_s - self.dt_s, t_s]))
-        j = _pet_fk(q, self.script.size)
+        q, j = self._pair(float(t_s))
         pos, vel, rcs = _sample_capsules(
             j[1, _SEG_A],
             j[1, _SEG_B],
