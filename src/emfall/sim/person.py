@@ -383,7 +383,7 @@ class Script:
         """Fall (``kind`` in ``FALL_KINDS``) and end lying on the floor.
 
         ``speed`` is a severity z-score (``> 0`` faster; see ``emfall.sim.falls``), one of
-        ``"slow"``, ``"normal"``, ``"fast"``, or None to draw it from N(−0.5, 0.8): falls a
+        ``"slow"``, ``"normal"``, ``"fast"``, or None to draw it from N(−0.25, 0.8): falls a
         little slower than the older adults' mean, like the lab falls of calibration.md
         table E, with slow and fast tails. ``"from_sitting"`` needs the person seated.
         """
@@ -391,7 +391,7 @@ class Script:
             raise ValueError(f"Script.fall kind must be one of {FALL_KINDS}; got {kind!r}")
         self._need("fall", "seated" if kind == "from_sitting" else "upright")
         if speed is None:
-            severity = float(self._rng.normal(-0.5, 0.8))
+            severity = float(self._rng.normal(-0.25, 0.8))
         elif isinstance(speed, str):
             if speed not in SEVERITY:
                 raise ValueError(
