@@ -10,6 +10,7 @@ the platform in closed loop through ``Platform.command_velocity``.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -132,14 +133,18 @@ class SceneSimulator:
         )
 
     def __iter__(self) -> Iterator[SimFrame]:
-        """Frames in order (the last sensor pose and odometry are on ``last_*``)."""
+        """Frames in order (``steps`` also yields the odometry and the true sensor pose)."""
         for frame, _odom, _pose in self.steps():
             yield frame
 
     def steps(self) -> Iterator[tuple[SimFrame, RobotState, NDArray[np.float64]]]:
-        """Per frame: the simulated frame, the odometry reading and the true sensor pose."""
+        """Per frame: the simulated frame, the odometry reading and the true sensor pose.
+
+        The platform integrates its motion as it goes, so each run drives a copy of the
+        scene's platform (the one handed to the controller): a scene can be simulated again.
+        """
         scene = self.scene
-        platform = scene.platform
+        platform = copy.deepcopy(scene.platform)
         dt = scene.frame_period_s
         for k in range(scene.num_frames):
             t = k * dt
