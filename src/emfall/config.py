@@ -165,7 +165,7 @@ class SimRadarConfig:
     #: Elevation bias that grows with range (deg per m), + = reads high.
     elevation_bias_deg_per_m: float = 1.0
     #: SNR (dB) of a 1 m^2 scatterer at 1 m, before fluctuation: calibration knob 1.
-    snr_reference_db: float = 40.0
+    snr_reference_db: float = 56.0
     #: CFAR-like detection threshold on per-point SNR (dB): calibration knob 2.
     detection_threshold_db: float = 5.0
     #: Radial speeds below this many Doppler bins are removed (static clutter removal).
@@ -185,8 +185,17 @@ class SimRadarConfig:
     false_alarm_snr_excess_db: float = 0.3
     #: Frame-to-frame fading common to all scatterers of one object (log-normal, 1 sigma, dB):
     #: aspect and coherent-sum changes of a whole body; spreads points per frame.
-    object_fading_db: float = 3.0
-    #: Detections kept per range x Doppler x azimuth x elevation cell (strongest first).
+    object_fading_db: float = 2.5
+    #: Range (m) inside which the detection noise floor rises toward the radar; 0 = off.
+    near_noise_range_m: float = 8.0
+    #: Power-law exponent of that rise: noise x (1 + (near_noise_range_m / R)^exponent).
+    near_noise_exponent: float = 3.5
+    #: Chance per frame that a person or pet fades out entirely (a 20 dB deep fade).
+    object_dropout_prob: float = 0.18
+    #: Scatterers in one range/Doppler/angle cell add their power before the threshold.
+    cell_integration: bool = True
+    #: Detections kept per range x Doppler x azimuth x elevation cell (strongest first),
+    #: used when cell_integration is off.
     detections_per_cell: int = 1
     #: Range measurement noise, 1 sigma, in range bins (added to the bin centre).
     range_noise_bins: float = 0.2
@@ -197,7 +206,7 @@ class SimRadarConfig:
     #: Noise floor reported per point when report_noise is true (dB), calibration.md F.
     noise_floor_db: float = 37.0
     #: Extra loss of every multipath ghost (dB): rough surfaces, off-specular spread.
-    ghost_extra_loss_db: float = 2.0
+    ghost_extra_loss_db: float = 7.0
     #: Furniture faces with reflectivity at least this large make ghosts (walls, floor always).
     ghost_min_reflectivity: float = 0.5
     #: Spacing of the static clutter scatterers sampled on walls and furniture faces (m).
@@ -226,6 +235,9 @@ class SimRadarConfig:
         _in_range("false_alarm_leakage_share", self.false_alarm_leakage_share, 0.0, 1.0)
         _in_range("leakage_range_m", self.leakage_range_m, 0.0, 2.0)
         _in_range("false_alarm_snr_excess_db", self.false_alarm_snr_excess_db, 0.0, 30.0)
+        _in_range("near_noise_range_m", self.near_noise_range_m, 0.0, 50.0)
+        _in_range("near_noise_exponent", self.near_noise_exponent, 0.0, 8.0)
+        _in_range("object_dropout_prob", self.object_dropout_prob, 0.0, 1.0)
         _in_range("object_fading_db", self.object_fading_db, 0.0, 20.0)
         _in_range("detections_per_cell", self.detections_per_cell, 1, 16)
         _in_range("range_noise_bins", self.range_noise_bins, 0.0, 5.0)

@@ -21,6 +21,9 @@ EXACT = replace(
     elevation_noise_deg=0.0,
     elevation_bias_deg_per_m=0.0,
     object_fading_db=0.0,
+    object_dropout_prob=0.0,
+    # The radar equation alone: no near-range rise of the detection noise floor.
+    near_noise_range_m=0.0,
 )
 
 
@@ -116,10 +119,30 @@ def test_same_cell_merges_to_the_strongest() -> None:
     pts, labels = RadarModel(EXACT).detect(sc, T_WS_FIXED, V_ZERO, np.random.default_rng(0))
     assert pts.size == 1
     assert labels["object_id"][0] == 2
-    two = replace(EXACT, detections_per_cell=2)
+    two = replace(EXACT, detections_per_cell=2, cell_integration=False)
     pts, labels = RadarModel(two).detect(sc, T_WS_FIXED, V_ZERO, np.random.default_rng(0))
     assert pts.size == 2
     assert labels["object_id"][0] == 2
+
+
+def test_cell_integration_adds_weak_scatterers_of_one_cell() -> None:
+    # 40 scatterers in one cell, each ~10 dB under the threshold on its own: with cell
+    # integration their powers add (+16 dB: mean 6 dB over the threshold, so an Exp(1) cell
+    # passes ~78 % of frames);
+    # thresholding each scatterer alone detects it rarely.
+    r = 5.0
+    rcs_one = 10 ** ((EXACT.detection_threshold_db - 10.0 - EXACT.snr_reference_db) / 10) * r**4
+    p = world_of_sensor(r, 0.0, 0.0)
+    v = radial_velocity_w(r, 0.0, 0.0, 1.0)
+    sc = Scatterers.concat([point_target(p + 0.002 * i, v, rcs_one, 1) for i in range(40)])
+    rng = np.random.default_rng(0)
+    together = RadarModel(EXACT)
+    alone = RadarModel(replace(EXACT, cell_integration=False))
+    n_together = sum(together.detect(sc, T_WS_FIXED, V_ZERO, rng)[0].size for _ in range(100))
+    n_alone = sum(min(1, alone.detect(sc, T_WS_FIXED, V_ZERO, rng)[0].size) for _ in range(100))
+    assert n_together >= 75
+    assert n_together <= 100  # one detection per cell
+    assert n_alone < n_together / 2
 
 
 def test_cap_keeps_the_strongest() -> None:
@@ -180,11 +203,9 @@ def _walk_frames(i: int, rng: np.random.Generator):
 
 
 def test_synthetic_walker_at_3_to_4_m_matches_table_a() -> None:
-    # Self-check of the chain with the test walker (0.75 m^2) at snr_reference_db = 44;
-    # the lead recalibrates the reference against the real body model.
-    (row,) = sweep_calibration(
-        SimRadarConfig(), _walk_frames, snr_reference_db=[44.0], n_frames=240, seed=1
-    )
+    # Self-check of the chain with the test walker (0.75 m^2, like the body model's 0.7)
+    # at the calibrated defaults.
+    (row,) = sweep_calibration(SimRadarConfig(), _walk_frames, n_frames=240, seed=1)
     assert 3.0 <= row.points_p50 <= 6.0
     assert 7.0 <= row.points_p90 <= 12.0
     assert 0.08 <= row.empty_share <= 0.30
@@ -195,7 +216,7 @@ def test_synthetic_walker_at_3_to_4_m_matches_table_a() -> None:
 
 def test_sweep_raises_points_with_the_reference() -> None:
     rows = sweep_calibration(
-        SimRadarConfig(), _walk_frames, snr_reference_db=[38.0, 50.0], n_frames=60
+        SimRadarConfig(), _walk_frames, snr_reference_db=[46.0, 58.0], n_frames=60
     )
     assert rows[0].points_mean < rows[1].points_mean
 

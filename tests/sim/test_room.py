@@ -79,12 +79,14 @@ def test_attenuation_matches_a_sampled_ray(o: list[float], t: list[float]) -> No
         inside = np.all((pts > np.array(b.min_m) + 2e-3) & (pts < np.array(b.max_m) - 2e-3), 1)
         want += b.material.transmission_loss_db if inside.any() else 0.0
     if got != pytest.approx(want):
-        # Only grazing segments (inside by less than the sampling step) may disagree.
+        # Only grazing segments (inside by less than the sampling tolerance) may disagree:
+        # some box must touch the segment within 2 mm without being clearly entered.
+        grazing = []
         for b in room.furniture:
-            inside = np.all((pts > np.array(b.min_m) - 2e-3) & (pts < np.array(b.max_m) + 2e-3), 1)
-            near = np.all((pts > np.array(b.min_m) + 2e-3) & (pts < np.array(b.max_m) - 2e-3), 1)
-            assert inside.any()
-            assert not near.all()
+            loose = np.all((pts > np.array(b.min_m) - 2e-3) & (pts < np.array(b.max_m) + 2e-3), 1)
+            strict = np.all((pts > np.array(b.min_m) + 2e-3) & (pts < np.array(b.max_m) - 2e-3), 1)
+            grazing.append(bool(loose.any() and not strict.any()))
+        assert any(grazing)
 
 
 def test_reflectors_split_walls_around_openings() -> None:

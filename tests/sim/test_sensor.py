@@ -14,8 +14,8 @@ from emfall.sim.sensor import RadarSensorSim
 from emfall.sim.truth import LABEL_DTYPE
 from emfall.types import POINT_DTYPE
 
-#: The synthetic test walker needs this reference to give table-A densities.
-CFG = replace(SimRadarConfig(), snr_reference_db=44.0)
+#: The calibrated defaults (the synthetic walker's RCS is close to the body model's).
+CFG = SimRadarConfig()
 MOUNT = RadarMount(height_m=1.1)
 
 
@@ -112,7 +112,9 @@ def test_fixed_radar_walker_cloud_is_mostly_the_person() -> None:
     stray = np.sum((kinds == ObjectKind.GHOST) | (kinds == ObjectKind.CLUTTER))
     noise = np.sum(kinds == ObjectKind.NOISE)
     assert person / len(frames) >= 3.0
-    assert stray / person < 0.08
+    # The living room has a metal TV and a glass door: more ghosts than the 1-8 % of the
+    # calibration recordings (the empty calibration hall gives about 1 %).
+    assert stray / person < 0.15
     assert noise / len(frames) == pytest.approx(CFG.false_alarms_active_per_frame, abs=0.15)
     dop = np.concatenate([p["doppler"][lab["kind"] == ObjectKind.PERSON] for p, lab in frames])
     assert np.abs(dop).min() >= 0.06

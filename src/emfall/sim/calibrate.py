@@ -213,10 +213,14 @@ def smoothed_height(series: _Series) -> F64:
 
 
 def _walker(subject: Subject, seed: int, duration_s: float, rng: np.random.Generator) -> Person:
-    script = Script((8.0, 2.5), np.pi, subject=subject, seed=seed)
+    # Back and forth between 1.6 m and 6.8 m, crossing the hall on the way (real walks are
+    # not all radial), with a pause now and then.
+    script = Script((6.8, 2.5), np.pi, subject=subject, seed=seed)
     while script.duration_s < duration_s:
+        script.walk_to((rng.uniform(3.5, 4.5), rng.uniform(0.8, 4.2)))
         script.walk_to((1.6, rng.uniform(1.5, 3.5)))
-        script.walk_to((7.8, rng.uniform(1.2, 3.8)))
+        script.walk_to((rng.uniform(3.5, 4.5), rng.uniform(0.8, 4.2)))
+        script.walk_to((6.8, rng.uniform(1.2, 3.8)))
     return Person(0, subject, script)
 
 

@@ -52,6 +52,8 @@ F64 = NDArray[np.float64]
 #: Candidates whose mean SNR is this far below the detection threshold cannot be detected
 #: (exponential power fluctuation: P(+12 dB over the mean) = exp(-15.8)) and are pruned.
 PRUNE_MARGIN_DB = 12.0
+#: Front-to-back ratio of the ISK's patch antennas (dB, per leg; an engineering estimate).
+BACK_LOBE_LOSS_DB = 25.0
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -129,6 +131,7 @@ class MultipathModel:
         sources: Scatterers,
         *,
         direct_loss_db: ArrayLike | None = None,
+        boresight_w: ArrayLike | None = None,
     ) -> GhostSet:
         """Ghosts of ``sources`` seen by a radar at ``radar_w`` moving at ``radar_velocity_w``.
 
@@ -143,6 +146,10 @@ class MultipathModel:
         direct_loss_db
             ``(len(sources),)`` one-way occlusion loss of the direct ray radar → source, when
             the caller already has it (saves a ray cast); computed otherwise.
+        boresight_w
+            ``(3,)`` unit boresight of the antenna in the world frame. Legs that leave or
+            reach the antenna from behind (reflection point behind the antenna plane) pay
+            ``BACK_LOBE_LOSS_DB`` each: the patch array's front-to-back ratio.
 
         Returns
         -------
@@ -260,6 +267,9 @@ class MultipathModel:
             att = self.room.attenuation_db(origins, np.concatenate([qs, ps]))
             direct = direct_one_way[src_idx]
         legs = att[:M] + att[M : 2 * M]
+        if boresight_w is not None:
+            ahead = (qs - p_r) @ np.asarray(boresight_w, dtype=np.float64).reshape(3)
+            legs = legs + np.where(ahead < 0.0, BACK_LOBE_LOSS_DB, 0.0)
         loss = np.where(bounces == 2, 2.0 * legs, legs + direct)
         ghosts = Scatterers(
             position_w=np.concatenate(out_p),

@@ -61,7 +61,7 @@ __all__ = [
 F64 = NDArray[np.float64]
 
 #: See ``emfall.sim.multipath.PRUNE_MARGIN_DB``.
-PRUNE_MARGIN_DB = 12.0
+PRUNE_MARGIN_DB = 20.0
 #: Candidates closer than this to the antenna are ignored (m).
 MIN_RANGE_M = 0.05
 
@@ -171,6 +171,15 @@ class RadarModel:
             mean_snr = cfg.snr_reference_db + 10.0 * np.log10(rcs) - 40.0 * np.log10(r)
         if extra_loss_db is not None:
             mean_snr -= loss_all
+        if cfg.near_noise_range_m > 0.0:
+            # The CFAR noise floor rises toward the radar (TX leakage, phase-noise skirts of
+            # close clutter, range-dependent CFAR thresholds): detections stay just above
+            # threshold at every range, as real 3DPT clouds do (calibration.md A: SNR flat
+            # from 0.3 to 7 m; points per frame fall only slowly with range).
+            with np.errstate(divide="ignore"):
+                mean_snr -= 10.0 * np.log10(
+                    1.0 + (cfg.near_noise_range_m / np.maximum(r, 1e-3)) ** cfg.near_noise_exponent
+                )
         ok = (
             (r > MIN_RANGE_M)
             & (r <= cfg.max_range_m)
@@ -191,37 +200,38 @@ class RadarModel:
         in_fov = np.abs(az) <= self._az_fov
         pattern = cfg.fov_edge_loss_db * ((az / self._az_fov) ** 2 + (el / self._el_fov) ** 2)
 
-        # 4: Swerling-1 power fluctuation (one draw per candidate, every frame), plus a
-        # fading common to each object (people, pets and their ghosts; not clutter / noise).
-        snr = mean_snr - pattern + 10.0 * np.log10(rng.exponential(size=idx.size) + 1e-300)
+        # 4: per-object fading (people, pets and their ghosts fade as a whole each frame).
+        mean_snr = mean_snr - pattern
         if cfg.object_fading_db > 0.0:
             oid = scatterers_w.object_id[idx]
             objects = oid >= 0
             if objects.any():
                 uniq, inverse = np.unique(oid[objects], return_inverse=True)
                 fade = rng.normal(0.0, cfg.object_fading_db, uniq.size)
-                snr[objects] += fade[inverse]
+                if cfg.object_dropout_prob > 0.0:
+                    # Now and then an object vanishes for a frame (the real clouds' empty
+                    # frames: 23 % while walking, calibration.md A), a deep fade.
+                    fade -= np.where(rng.random(uniq.size) < cfg.object_dropout_prob, 20.0, 0.0)
+                mean_snr[objects] += fade[inverse]
 
         # 5: radial Doppler relative to the moving antenna, wrapped; clutter removal.
         v_s = (scatterers_w.velocity_w[idx] - np.asarray(v_sensor_w, dtype=np.float64)) @ R
         dop = self.wrap_doppler(np.einsum("ij,ij->i", v_s, p_s) / r)
-
-        # 6: threshold.
-        det = in_fov & (np.abs(dop) >= self._min_abs_doppler) & (snr >= cfg.detection_threshold_db)
-        sel = np.flatnonzero(det)
-        if sel.size == 0:
+        live = np.flatnonzero(in_fov & (np.abs(dop) >= self._min_abs_doppler))
+        if live.size == 0:
             return np.zeros(0, POINT_DTYPE), np.zeros(0, LABEL_DTYPE)
-        idx, r, az, el, sin_el, snr, dop = (
-            idx[sel],
-            r[sel],
-            az[sel],
-            el[sel],
-            sin_el[sel],
-            snr[sel],
-            dop[sel],
+        idx, r, az, el, sin_el, mean_snr, dop = (
+            idx[live],
+            r[live],
+            az[live],
+            el[live],
+            sin_el[live],
+            mean_snr[live],
+            dop[live],
         )
 
-        # 7: merge into range x Doppler x azimuth x elevation cells, strongest first.
+        # Cells: range bin x Doppler bin x azimuth cell x elevation cell (angle cells uniform
+        # in sine, as FFT bins are).
         rbin = np.rint(r / cfg.range_resolution_m).astype(np.int64)
         half = self._n_doppler // 2
         dbin = (np.rint(dop / cfg.doppler_resolution_mps).astype(np.int64) + half) % (
@@ -230,17 +240,46 @@ class RadarModel:
         abin = np.floor(np.sin(az) / self._sin_az_cell).astype(np.int64)
         ebin = np.floor(sin_el / self._sin_el_cell).astype(np.int64)
         key = ((rbin * 1024 + (dbin + 512)) * 256 + (abin + 128)) * 256 + (ebin + 128)
-        order = np.lexsort((-snr, key))
-        ks = key[order]
-        first = np.empty(ks.size, dtype=bool)
-        first[0] = True
-        np.not_equal(ks[1:], ks[:-1], out=first[1:])
-        if cfg.detections_per_cell == 1:
-            chosen = order[first]
+
+        if cfg.cell_integration:
+            # 6-7: scatterers sharing a cell add up with random phases: the cell power is the
+            # sum of their mean powers times one Exp(1) draw (Swerling 1 on the cell). The
+            # detection takes the geometry of the strongest contributor. This, not per-
+            # scatterer thresholds, sets how point counts fall with range: far away one
+            # angle cell holds more of the body.
+            lin = 10.0 ** (0.1 * mean_snr)
+            order = np.lexsort((-lin, key))
+            ks = key[order]
+            first = np.empty(ks.size, dtype=bool)
+            first[0] = True
+            np.not_equal(ks[1:], ks[:-1], out=first[1:])
+            starts = np.flatnonzero(first)
+            cell_lin = np.add.reduceat(lin[order], starts)
+            cell_snr = 10.0 * np.log10(cell_lin * rng.exponential(size=starts.size) + 1e-300)
+            rep = order[starts]
+            passed = cell_snr >= cfg.detection_threshold_db
+            chosen = rep[passed]
+            snr = np.zeros(idx.size)
+            snr[chosen] = cell_snr[passed]
         else:
-            pos = np.arange(ks.size)
-            start = np.maximum.accumulate(np.where(first, pos, 0))
-            chosen = order[(pos - start) < cfg.detections_per_cell]
+            # 6: Swerling-1 per scatterer, threshold; 7: strongest per cell.
+            snr = mean_snr + 10.0 * np.log10(rng.exponential(size=idx.size) + 1e-300)
+            sel = np.flatnonzero(snr >= cfg.detection_threshold_db)
+            if sel.size == 0:
+                return np.zeros(0, POINT_DTYPE), np.zeros(0, LABEL_DTYPE)
+            order = sel[np.lexsort((-snr[sel], key[sel]))]
+            ks = key[order]
+            first = np.empty(ks.size, dtype=bool)
+            first[0] = True
+            np.not_equal(ks[1:], ks[:-1], out=first[1:])
+            if cfg.detections_per_cell == 1:
+                chosen = order[first]
+            else:
+                pos = np.arange(ks.size)
+                start = np.maximum.accumulate(np.where(first, pos, 0))
+                chosen = order[(pos - start) < cfg.detections_per_cell]
+        if chosen.size == 0:
+            return np.zeros(0, POINT_DTYPE), np.zeros(0, LABEL_DTYPE)
 
         # 9 (early): cap at max_points, strongest kept, cell order kept.
         if chosen.size > cfg.max_points:

@@ -110,7 +110,9 @@ class RadarSensorSim:
         direct = self.room.attenuation_db(p_r, actor_scatterers.position_w)
         losses = [2.0 * direct]
         if self.multipath is not None:
-            ghosts = self.multipath.ghosts(p_r, v_s, actor_scatterers, direct_loss_db=direct)
+            ghosts = self.multipath.ghosts(
+                p_r, v_s, actor_scatterers, direct_loss_db=direct, boresight_w=T[:3, 1]
+            )
             parts.append(ghosts.scatterers)
             losses.append(ghosts.loss_db)
         if self.clutter is not None:
