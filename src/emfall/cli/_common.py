@@ -73,8 +73,11 @@ def load_cli_config(path: Path | None) -> EmfallConfig:
 
 
 def positive(flag: str, value: float) -> None:
-    """Reject a non-positive numeric argument with a one-line ConfigError."""
+    """Reject a non-positive or infinite numeric argument with a one-line ConfigError."""
+    import math
+
     from emfall.errors import ConfigError
 
-    if not value > 0:
-        raise ConfigError(f"argument {flag} must be > 0; got {value}")
+    # inf would never end a scripted scene (the person's script is extended to the duration).
+    if not (value > 0 and math.isfinite(value)):
+        raise ConfigError(f"argument {flag} must be a finite number > 0; got {value}")

@@ -45,7 +45,14 @@ def run(args: argparse.Namespace) -> int:
 
     positive("--duration", args.duration)
     config = load_cli_config(args.config)
-    args.out.mkdir(parents=True, exist_ok=True)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        from emfall.errors import RecordingError
+
+        raise RecordingError(
+            f"cannot create output folder {args.out}: {exc.strerror or exc}"
+        ) from exc
     scene = build_free_scene(
         args.scenario,
         duration_s=args.duration,

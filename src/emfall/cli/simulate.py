@@ -55,6 +55,12 @@ def run(args: argparse.Namespace) -> int:
 
         raise ConfigError("simulate needs --out FILE.mcap and/or --uart FILE.bin")
     positive("--duration", args.duration)
+    if not 0.0 <= args.fall_probability <= 1.0:
+        from emfall.errors import ConfigError
+
+        raise ConfigError(
+            f"argument --fall-probability must be in [0, 1]; got {args.fall_probability}"
+        )
     config = load_cli_config(args.config)
     scene = build_free_scene(
         args.scenario,

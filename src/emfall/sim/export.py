@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from emfall.config import EmfallConfig, config_to_dict
+from emfall.errors import RecordingError
 from emfall.io.recording import McapRecorder
 from emfall.io.ti import encode_frame
 from emfall.sim.scene import Scene, SceneSimulator
@@ -70,7 +71,10 @@ def write_scene(
     started = time.perf_counter()
     n_frames = n_points = n_bytes = 0
     recorder = McapRecorder(mcap_path) if mcap_path is not None else None
-    uart = uart_path.open("wb") if uart_path is not None else None
+    try:
+        uart = uart_path.open("wb") if uart_path is not None else None
+    except OSError as exc:
+        raise RecordingError(f"cannot create UART file {uart_path}: {exc.strerror or exc}") from exc
     try:
         if recorder is not None:
             recorder.open()
