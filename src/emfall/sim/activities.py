@@ -302,18 +302,19 @@ def stand(start: F64, duration_s: float, rng: np.random.Generator, *, fidget: bo
 
     Sway alone stays below one Doppler bin (0.09 m/s), so a person who only sways fades
     behind static-clutter removal; gestures (an arm, a weight shift, a head turn every
-    3–8 s) are what real standing people show the radar.
+    1–5 s) are what real standing people show the radar: calibrated so that a standing
+    person's cloud has calibration.md D's height statistics.
     """
     base = start.copy()
     f_sway = rng.uniform(0.15, 0.3)
     ph = rng.uniform(0, 2 * np.pi, 2)
     events: list[tuple[float, float, int, float]] = []
     if fidget:
-        t = rng.uniform(0.5, 4.0)
+        t = rng.uniform(0.3, 2.0)
         while t < duration_s - 0.8:
             width = rng.uniform(0.8, 1.6)
             events.append((t, width, int(rng.integers(0, 4)), rng.uniform(0.4, 1.0)))
-            t += width + rng.uniform(3.0, 8.0)
+            t += width + rng.uniform(0.8, 3.5)
     ramp = min(1.0, 0.5 * duration_s)
 
     def fn(t: F64) -> F64:
@@ -342,14 +343,18 @@ def stand(start: F64, duration_s: float, rng: np.random.Generator, *, fidget: bo
 
 
 def sit(start: F64, duration_s: float, rng: np.random.Generator) -> Clip:
-    """Seated, with an occasional arm or trunk movement every 4–10 s."""
+    """Seated, moving something every 1.5–5 s: an arm, the trunk, the head, a leg
+    (stretching a knee) or a hand in the lap. Nearly half the movements are of the legs and
+    lap, which is why real seated clouds sit low (calibration.md D: mean point height 0.91 m).
+    """
     base = start.copy()
     events: list[tuple[float, float, int]] = []
-    t = rng.uniform(1.0, 5.0)
+    t = rng.uniform(0.5, 3.0)
     while t < duration_s - 1.0:
         width = rng.uniform(0.8, 1.5)
-        events.append((t, width, int(rng.integers(0, 3))))
-        t += width + rng.uniform(4.0, 10.0)
+        kind = rng.choice(6, p=(0.25, 0.15, 0.15, 0.1, 0.1, 0.25))
+        events.append((t, width, int(kind)))
+        t += width + rng.uniform(1.5, 5.0)
 
     def fn(t: F64) -> F64:
         q = np.broadcast_to(base, (t.shape[0], N_PARAMS)).copy()
@@ -360,8 +365,15 @@ def sit(start: F64, duration_s: float, rng: np.random.Generator) -> Clip:
                 q[:, P.ELBOW_R] += 0.6 * b
             elif what == 1:
                 q[:, P.TRUNK_FLEX] += 0.25 * b
-            else:
+            elif what == 2:
                 q[:, P.NECK_FLEX] += 0.3 * b
+            elif what == 3:
+                q[:, P.KNEE_R] -= 0.7 * b  # stretch the right leg
+            elif what == 4:
+                q[:, P.KNEE_L] -= 0.5 * b
+                q[:, P.ANKLE_L] += 0.3 * b
+            else:
+                q[:, P.ELBOW_L] += 0.5 * b  # a hand moving in the lap
         return q
 
     return Clip("sit", float(duration_s), fn, "seated")
@@ -373,11 +385,11 @@ def lie(start: F64, duration_s: float, rng: np.random.Generator, *, still: bool 
         return Clip("lie", float(duration_s), _const(start), "lying")
     base = start.copy()
     events: list[tuple[float, float, int]] = []
-    t = rng.uniform(0.5, 3.0)
+    t = rng.uniform(0.3, 2.0)
     while t < duration_s - 1.0:
         width = rng.uniform(0.8, 2.0)
         events.append((t, width, int(rng.integers(0, 3))))
-        t += width + rng.uniform(1.5, 5.0)
+        t += width + rng.uniform(1.0, 3.5)
 
     def fn(t: F64) -> F64:
         q = np.broadcast_to(base, (t.shape[0], N_PARAMS)).copy()

@@ -190,22 +190,23 @@ def _pct(values: F64 | NDArray[np.int64], q: float) -> float:
     return float(np.percentile(v, q)) if v.size else float("nan")
 
 
-def smoothed_height(series: _Series) -> F64:
-    """Tracker-like height: per-frame mean of person points, held, 5-frame running median."""
+def smoothed_height(series: _Series, *, n0: float = 4.0) -> F64:
+    """Tracker-like height: per-frame mean of the person's points, fused recursively.
+
+    Each frame with ``n`` points pulls the estimate toward its mean height with gain
+    ``n / (n + n0)`` (a scalar Kalman update whose measurement variance falls as 1/n);
+    frames without points hold the estimate, as a tracker coasts. Before the first point
+    the series takes the first measured value.
+    """
     z = series.mean_z()
-    held = z.copy()
-    last = np.nan
-    for i, v in enumerate(held):
-        if np.isfinite(v):
-            last = v
-        else:
-            held[i] = last
-    first = np.flatnonzero(np.isfinite(held))
-    if first.size:
-        held[: first[0]] = held[first[0]]
-    pad = np.pad(held, 2, mode="edge")
-    windows = np.lib.stride_tricks.sliding_window_view(pad, 5)
-    out: F64 = np.median(windows, axis=1)
+    n = series.n_person
+    out = np.empty_like(z)
+    first = np.flatnonzero(np.isfinite(z))
+    est = float(z[first[0]]) if first.size else float("nan")
+    for i in range(z.size):
+        if n[i] > 0:
+            est += n[i] / (n[i] + n0) * (float(z[i]) - est)
+        out[i] = est
     return out
 
 
@@ -483,7 +484,7 @@ def _posture_checks(
     walk: _Series,
     scale: float,
 ) -> None:
-    hold_s = 10.0
+    hold_s = 30.0 if scale >= 1.0 else 12.0
     chair = hall.seat("chair")
     sc = Script((6.0, 2.5), np.pi, subject=subject, seed=seed)
     sc.walk_to((4.0, 2.0)).stand(hold_s)
@@ -573,31 +574,35 @@ def _descent_checks(
         for i in range(n_clips):
             subject = subjects[i % len(subjects)]
             sc = Script((6.0, 2.5 + 0.2 * i), np.pi, subject=subject, seed=seed + i)
+            # Walk in, stand (with the small movements that keep a standing person
+            # visible), do the activity, stay down: like the clips of table E.
             if name == "sit down":
-                sc.walk_to((4.4, 2.5)).stand(0.8)
-                sc.sit_down(chair.usable_centre_xy_m, 0.45, 0.0)
-                t0 = sc.duration_s - 2.6
-                sc.sit(2.0)
+                seat_xy = chair.usable_centre_xy_m
+                front = seat_xy + np.array([0.85 * subject.dims.thigh_m, 0.0])
+                sc.walk_to(front).turn_to(0.0).stand(4.0)
+                t_act = sc.duration_s
+                sc.sit_down(seat_xy, 0.45, 0.0).sit(4.0)
             else:
-                sc.walk_to((3.2 + 0.3 * i, 2.5)).stand(1.0)
-                t0 = sc.duration_s - 0.8
+                sc.walk_to((3.2 + 0.3 * i, 2.5)).stand(4.0)
+                t_act = sc.duration_s
                 if name == "fall":
                     sc.fall(fall_kinds[i % len(fall_kinds)])
-                    sc.lie(2.5, still=False)
+                    sc.lie(4.0, still=False)
                 elif name == "squat":
-                    sc.squat(hold_s=1.5)
+                    sc.squat(hold_s=4.0)
                 else:
-                    sc.bend(hold_s=1.5)
+                    sc.bend(hold_s=4.0)
+            t0 = t_act - 2.0
             run = _simulate(config, hall, [Person(0, subject, sc)], sc.duration_s, seed + i)
             s = _series(run)
             h = smoothed_height(s)
-            win = (s.t >= t0) & (s.t <= t0 + 3.2)
+            win = (s.t >= t0) & (s.t <= t_act + 4.5)
             if win.sum() < 8 or not np.isfinite(h[win]).all():
                 continue
-            d = measure_descent(s.t[win], h[win])
+            d = measure_descent(s.t[win], h[win], baseline_s=1.0)
             drops.append(d.drop_m)
             descents.append(d.descent_s)
-            dt = measure_descent(s.t[win], s.top_z[win])
+            dt = measure_descent(s.t[win], s.top_z[win], baseline_s=1.0)
             true_drops.append(dt.drop_m)
             true_desc.append(dt.descent_s)
             peaks.append(dt.peak_down_mps)

@@ -385,12 +385,12 @@ class Platform:
         ValueError
             When ``t_s`` lies before the platform's clock.
         """
-        if t_s < self._t - 1e-12:
+        if t_s < self._t - 1e-9:
             raise ValueError(f"platform time cannot go back: at {self._t} s, asked for {t_s} s")
         if self.mode == "fixed":
             self._t = max(self._t, float(t_s))
             return
-        while self._t < t_s - 1e-12:
+        while self._t < t_s - 1e-9:
             dt = min(SUBSTEP_S, t_s - self._t)
             self._substep(dt)
 
