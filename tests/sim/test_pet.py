@@ -67,7 +67,7 @@ def test_pet_rcs_is_much_smaller_than_a_person() -> None:
     for species in SPECIES:
         pet = Pet(1, species, _floor_script(species))  # type: ignore[arg-type]
         sc = pet.scatterers(0.5, np.array([3.0, 1.0, 1.0]), np.random.default_rng(0))
-        assert sc.rcs_m2.sum() < 0.25 * RCS_FRONTAL_M2
+        assert sc.rcs_m2.sum() < 0.5 * RCS_FRONTAL_M2  # a medium dog is about -5 dBsm
         assert np.all(sc.kind == ObjectKind.PET)
         assert set(np.unique(sc.part).tolist()) == {
             BodyPart.PET_BODY,
@@ -79,6 +79,7 @@ def test_pet_rcs_is_much_smaller_than_a_person() -> None:
         0.5, RADAR, np.random.default_rng(0)
     )
     assert cat.rcs_m2.sum() < dog.rcs_m2.sum()
+    assert cat.rcs_m2.sum() < 0.2 * RCS_FRONTAL_M2  # a cat is about -11 dBsm
 
 
 def test_pet_determinism() -> None:

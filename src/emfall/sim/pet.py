@@ -8,8 +8,8 @@ lands at about 3 m/s, a fall-like burst but small and low (the body stays below 
 
 The body is 7 capsules (trunk, head, tail, four legs) whose scattering candidates are
 sampled like the person's (``emfall.sim.body.sample_capsules``). RCS is area-based with the
-person's RCS per projected area times ``FUR_FACTOR`` (fur is a poorer reflector than
-clothed skin), so a cat returns about a tenth of a person.
+person's RCS per projected area times ``FUR_FACTOR`` (calibrated for detectability, see
+below), so a cat returns roughly a tenth of a person's RCS and a medium dog about 40 %.
 """
 
 from __future__ import annotations
@@ -34,8 +34,12 @@ Species = Literal["cat", "small_dog", "medium_dog"]
 
 #: Pets on the floor stay below this height (m), and jump off surfaces no higher.
 PET_MAX_HEIGHT_M = 0.6
-#: RCS per projected area of fur relative to a clothed person.
-FUR_FACTOR = 0.6
+#: RCS per projected area of a pet relative to a clothed person. Set so that, with the
+#: calibrated radar, a walking / trotting pet at 2-6 m gives points in about 25 % (cat),
+#: 35 % (small dog) and 60 % (medium dog) of frames: small animals are detected, but
+#: unreliably (radar-facts.md section 3: 46 % sensitivity in one study). An engineering
+#: calibration, not a measured RCS.
+FUR_FACTOR = 2.0
 
 
 @dataclass(frozen=True, slots=True)
