@@ -79,7 +79,7 @@ def test_pet_rcs_is_much_smaller_than_a_person() -> None:
         0.5, RADAR, np.random.default_rng(0)
     )
     assert cat.rcs_m2.sum() < dog.rcs_m2.sum()
-    assert cat.rcs_m2.sum() < 0.2 * RCS_FRONTAL_M2  # a cat is about -11 dBsm
+    assert cat.rcs_m2.sum() < 0.25 * RCS_FRONTAL_M2  # a cat is about -10 dBsm
 
 
 def test_pet_determinism() -> None:

@@ -374,7 +374,7 @@ class Room:
         # boundary is ignored by fmin / fmax.
         o_p = o[ray_i] if o.shape[0] > 1 else o
         d_p = d[ray_i]
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             inv = 1.0 / d_p
             t1 = (self._box_min[box_i] - o_p) * inv
             t2 = (self._box_max[box_i] - o_p) * inv
