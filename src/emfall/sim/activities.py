@@ -331,12 +331,13 @@ def stand(start: F64, duration_s: float, rng: np.random.Generator, *, fidget: bo
             elif what == 1:
                 q[:, P.SH_FLEX_L] += 0.7 * amp * b
                 q[:, P.ELBOW_L] += 1.0 * amp * b
-            elif what == 2:
-                q[:, P.TRUNK_SIDE] += 0.06 * amp * b
-                q[:, P.KNEE_L] += 0.12 * amp * b
+            elif what == 2:  # a weight shift: the trunk, the biggest reflector, moves
+                q[:, P.TRUNK_SIDE] += 0.15 * amp * b
+                q[:, P.PITCH] += 0.05 * amp * b
+                q[:, P.KNEE_L] += 0.2 * amp * b
             else:
                 q[:, P.NECK_FLEX] += 0.35 * amp * b
-                q[:, P.TRUNK_FLEX] += 0.08 * amp * b
+                q[:, P.TRUNK_FLEX] += 0.15 * amp * b
         return q
 
     return Clip("stand", float(duration_s), fn, "upright")

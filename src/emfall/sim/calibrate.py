@@ -628,6 +628,28 @@ def _descent_checks(
                 len(descents),
             ),
         ]
+        rep.checks += [
+            Check(
+                "E-truth",
+                f"{name}: drop of the true top-of-body height",
+                _median(true_drops),
+                0.7 * drop_t,
+                1.3 * drop_t,
+                f"{drop_t} m",
+                "m",
+                len(true_drops),
+            ),
+            Check(
+                "E-truth",
+                f"{name}: 10-90 % descent time, true top of body",
+                _median(true_desc),
+                0.7 * desc_t,
+                1.3 * desc_t,
+                f"{desc_t} s",
+                "s",
+                len(true_desc),
+            ),
+        ]
         info[name] = {
             "truth_top_z_drop_m": round(_median(true_drops), 3),
             "truth_top_z_descent_s": round(_median(true_desc), 3),
@@ -643,14 +665,14 @@ def _median(values: list[float]) -> float:
 def format_report(report: CalibrationReport) -> str:
     """A plain-text table: section, statistic, simulated value, target, tolerance, status."""
     lines = [
-        f"{'':2} {'sec':3}  {'statistic':<52} {'simulated':>10}  {'tolerance':>17}  target",
+        f"{'':2} {'sec':7}  {'statistic':<52} {'simulated':>10}  {'tolerance':>17}  target",
     ]
     for c in report.checks:
         value = f"{c.measured:.3g}" if np.isfinite(c.measured) else "n/a"
         tol = f"[{c.lo:.3g}, {c.hi:.3g}]"
         mark = "ok" if c.ok else "XX"
         lines.append(
-            f"{mark:2} {c.section:3}  {c.name:<52} {value:>10}  {tol:>17}  {c.target}"
+            f"{mark:2} {c.section:7}  {c.name:<52} {value:>10}  {tol:>17}  {c.target}"
             f"{'' if not c.unit else ' (' + c.unit + ')'}"
         )
     n_bad = sum(not c.ok for c in report.checks)
