@@ -381,29 +381,34 @@ def sit(start: F64, duration_s: float, rng: np.random.Generator) -> Clip:
 
 
 def lie(start: F64, duration_s: float, rng: np.random.Generator, *, still: bool = True) -> Clip:
-    """Lying: motionless apart from breathing if ``still``, else small limb movements."""
+    """Lying: motionless apart from breathing if ``still``; else restless, moving something
+    every 0.5–2.5 s: an arm, a leg, the head, or lifting the trunk a little (what people do
+    after a fall, trying to get up or to reach something)."""
     if still:
         return Clip("lie", float(duration_s), _const(start), "lying")
     base = start.copy()
     events: list[tuple[float, float, int]] = []
-    t = rng.uniform(0.3, 2.0)
+    t = rng.uniform(0.2, 1.2)
     while t < duration_s - 1.0:
         width = rng.uniform(0.8, 2.0)
-        events.append((t, width, int(rng.integers(0, 3))))
-        t += width + rng.uniform(1.0, 3.5)
+        events.append((t, width, int(rng.integers(0, 4))))
+        t += width + rng.uniform(0.5, 2.5)
 
     def fn(t: F64) -> F64:
         q = np.broadcast_to(base, (t.shape[0], N_PARAMS)).copy()
         for t0, width, what in events:
             b = _bump(t, t0, width)
             if what == 0:
-                q[:, P.SH_FLEX_L] += 0.6 * b
-                q[:, P.ELBOW_L] += 0.5 * b
+                q[:, P.SH_FLEX_L] += 0.8 * b
+                q[:, P.ELBOW_L] += 0.6 * b
             elif what == 1:
-                q[:, P.KNEE_R] += 0.5 * b
-                q[:, P.HIP_FLEX_R] += 0.3 * b
+                q[:, P.KNEE_R] += 0.7 * b
+                q[:, P.HIP_FLEX_R] += 0.4 * b
+            elif what == 2:
+                q[:, P.NECK_FLEX] += 0.4 * b
             else:
-                q[:, P.NECK_FLEX] += 0.3 * b
+                q[:, P.TRUNK_FLEX] += 0.3 * b
+                q[:, P.NECK_FLEX] += 0.2 * b
         return q
 
     return Clip("lie", float(duration_s), fn, "lying")

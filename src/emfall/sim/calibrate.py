@@ -210,6 +210,38 @@ def smoothed_height(series: _Series, *, n0: float = 4.0) -> F64:
     return out
 
 
+def radar_descent(series: _Series, t_act_s: float) -> tuple[float, float, float, float]:
+    """Table-E measures on the radar cloud: ``(before_m, after_m, drop_m, descent_s)``.
+
+    Like a tracker that coasts between detections: ``before`` is the median of the
+    per-frame mean point height over the frames with points in the 4 s before the activity
+    starts; ``after`` is where the last detections put it: the median of the last three
+    frames with points within 6 s after the start (a person who then holds still vanishes
+    behind static clutter removal, and a tracker keeps its last height). The 10–90 %
+    descent time is read on the per-frame means interpolated across empty frames and
+    averaged over 3 frames (the last time above ``before − 10 % drop`` before the first
+    time below ``before − 90 % drop``). NaN where the cloud is too thin.
+    """
+    z, n, t = series.mean_z(), series.n_person, series.t
+    seen = n > 0
+    pre = seen & (t >= t_act_s - 4.0) & (t < t_act_s)
+    post = np.flatnonzero(seen & (t >= t_act_s) & (t <= t_act_s + 6.0))
+    nan = float("nan")
+    if not pre.any() or post.size < 3:
+        return nan, nan, nan, nan
+    before, after = float(np.median(z[pre])), float(np.median(z[post[-3:]]))
+    drop = before - after
+    smooth = np.convolve(np.interp(t, t[seen], z[seen]), np.ones(3) / 3.0, mode="same")
+    win = (t >= t_act_s - 1.0) & (t <= t_act_s + 6.0)
+    tw, hw = t[win], smooth[win]
+    below = np.flatnonzero(hw <= before - 0.9 * drop)
+    if drop <= 0 or not below.size:
+        return before, after, drop, nan
+    above = np.flatnonzero(hw[: below[0]] >= before - 0.1 * drop)
+    descent = float(tw[below[0]] - tw[above[-1]]) if above.size else nan
+    return before, after, drop, descent
+
+
 # ------------------------------------------------------------------------ experiments
 
 
@@ -581,27 +613,26 @@ def _descent_checks(
                 front = seat_xy + np.array([0.85 * subject.dims.thigh_m, 0.0])
                 sc.walk_to(front).turn_to(0.0).stand(4.0)
                 t_act = sc.duration_s
-                sc.sit_down(seat_xy, 0.45, 0.0).sit(4.0)
+                sc.sit_down(seat_xy, 0.45, 0.0).sit(6.0)
             else:
                 sc.walk_to((3.2 + 0.3 * i, 2.5)).stand(4.0)
                 t_act = sc.duration_s
                 if name == "fall":
                     sc.fall(fall_kinds[i % len(fall_kinds)])
-                    sc.lie(4.0, still=False)
+                    sc.lie(6.0, still=False)
                 elif name == "squat":
-                    sc.squat(hold_s=4.0)
+                    sc.squat(hold_s=6.0)
                 else:
-                    sc.bend(hold_s=4.0)
+                    sc.bend(hold_s=6.0)
             t0 = t_act - 2.0
             run = _simulate(config, hall, [Person(0, subject, sc)], sc.duration_s, seed + i)
             s = _series(run)
-            h = smoothed_height(s)
+            _before, _after, drop, descent = radar_descent(s, t_act)
+            if np.isfinite(drop):
+                drops.append(drop)
+            if np.isfinite(descent):
+                descents.append(descent)
             win = (s.t >= t0) & (s.t <= t_act + 4.5)
-            if win.sum() < 8 or not np.isfinite(h[win]).all():
-                continue
-            d = measure_descent(s.t[win], h[win], baseline_s=1.0)
-            drops.append(d.drop_m)
-            descents.append(d.descent_s)
             dt = measure_descent(s.t[win], s.top_z[win], baseline_s=1.0)
             true_drops.append(dt.drop_m)
             true_desc.append(dt.descent_s)
