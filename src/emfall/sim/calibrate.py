@@ -3,23 +3,22 @@
 Every target and tolerance comes from ``calibration.md`` (measured on public TI recordings).
 The calibration scenes mimic those recordings: a fixed IWR6843ISK on a stand at 2 m with
 15° down tilt (TI's wall-mount default ``sensorPosition 2 0 15``; table E's recordings used
-the same geometry) in an empty 9 m × 5 m hall, one person walking back and forth from 1.5 m
-to 7.5 m, sitting down, falling and lying, standing perfectly still, and the hall empty.
+the same geometry) in an empty 9 m × 5 m hall, one person walking back and forth from 1.6 m
+to 6.8 m, sitting down, falling and lying, standing perfectly still, and the hall empty.
 
-Heights for table E are measured "the same way" as the real tracker heights: the per-frame
-mean height of the person's radar points (world z), held over empty frames and smoothed by a
-5-frame running median (≈ a tracker's output), then ``measure_descent`` (10–90 % descent
-time). The truth top-of-body height (``ObjectTruth.top_z``) is reported beside it.
+Heights for table E are measured on the radar cloud like a tracker that coasts between
+detections (``radar_descent``), and on the true top-of-body height beside it (the
+``E-truth`` rows).
 
 How the two knobs were set (``sim.radar.snr_reference_db`` and ``detection_threshold_db``):
 the threshold sits at the 5 dB measured from real clouds (SNR piles up just above it, table A
 p10 7.2 dB); the reference SNR was then swept until a walker at 3–4 m gives p50 ≈ 4 points per
-frame with 10–30 % empty frames. See docs/calibration.md for the sweep.
+frame with 10–30 % empty frames. See docs/calibration.md for the sweep and for what
+still misses.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -188,26 +187,6 @@ def _pct(values: F64 | NDArray[np.int64], q: float) -> float:
     v = np.asarray(values, dtype=np.float64)
     v = v[np.isfinite(v)]
     return float(np.percentile(v, q)) if v.size else float("nan")
-
-
-def smoothed_height(series: _Series, *, n0: float = 4.0) -> F64:
-    """Tracker-like height: per-frame mean of the person's points, fused recursively.
-
-    Each frame with ``n`` points pulls the estimate toward its mean height with gain
-    ``n / (n + n0)`` (a scalar Kalman update whose measurement variance falls as 1/n);
-    frames without points hold the estimate, as a tracker coasts. Before the first point
-    the series takes the first measured value.
-    """
-    z = series.mean_z()
-    n = series.n_person
-    out = np.empty_like(z)
-    first = np.flatnonzero(np.isfinite(z))
-    est = float(z[first[0]]) if first.size else float("nan")
-    for i in range(z.size):
-        if n[i] > 0:
-            est += n[i] / (n[i] + n0) * (float(z[i]) - est)
-        out[i] = est
-    return out
 
 
 def radar_descent(series: _Series, t_act_s: float) -> tuple[float, float, float, float]:
@@ -709,9 +688,3 @@ def format_report(report: CalibrationReport) -> str:
     n_bad = sum(not c.ok for c in report.checks)
     lines.append(f"{len(report.checks) - n_bad}/{len(report.checks)} within tolerance")
     return "\n".join(lines)
-
-
-def _replace_radar(config: EmfallConfig, **changes: float) -> EmfallConfig:
-    """``config`` with some ``sim.radar`` fields changed (for knob sweeps)."""
-    radar = dataclasses.replace(config.sim.radar, **changes)  # type: ignore[arg-type]
-    return dataclasses.replace(config, sim=dataclasses.replace(config.sim, radar=radar))
