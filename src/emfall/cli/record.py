@@ -11,7 +11,7 @@ from typing import Any
 
 from emfall import __version__
 from emfall.cli.replay import positive_float
-from emfall.io.recording import McapRecorder
+from emfall.io.recording import FRAME_BASE_LINK, FRAME_RADAR, McapRecorder
 from emfall.io.serial import DataGap, SerialRadar
 from emfall.io.ticfg import load_ti_cfg
 
@@ -28,7 +28,9 @@ examples:
 
 Writes /radar/raw (every data-port read, std_msgs/msg/UInt8MultiArray), /radar/points
 (sensor_msgs/msg/PointCloud2, frame_id radar), /radar/tracks (the radar's own TI tracks, JSON)
-and /radar/gaps (data-port outages, JSON). Times are wall-clock seconds (a monotonic clock
+and /radar/gaps (data-port outages, JSON). When the .cfg has a sensorPosition line, /tf_static
+also holds base_link -> radar (the mount), so Foxglove's 3D panel (display frame base_link)
+shows the cloud upright at the mount height. Times are wall-clock seconds (a monotonic clock
 anchored to the start time). Stop with Ctrl-C: the file is always closed readable.
 Open the result in Foxglove, or check it with 'emfall inspect out/run.mcap'.
 """
@@ -108,6 +110,12 @@ def run(args: argparse.Namespace) -> int:
         )
         if cfg is not None:
             rec.write_metadata("ti_cfg", {"source": cfg.source, "text": "\n".join(cfg.lines())})
+            mount = cfg.mount
+            if mount is not None:
+                # Before the first frame, so every point cloud can be placed.
+                rec.write_transforms(
+                    clock(), [(FRAME_BASE_LINK, FRAME_RADAR, mount.T_RS)], static=True
+                )
         with radar:
             # A timer, not a check per read: a silent radar must stop on time too.
             timer = None

@@ -12,6 +12,10 @@ topic             schema (encoding)              content
 ``/radar/raw``    ``std_msgs/msg/UInt8MultiArray`` raw TI UART bytes (a frame, or a serial read)
                   (ros2msg / cdr)
 ``/robot/odom``   ``nav_msgs/msg/Odometry``      ``T_WR`` and the planar twist
+``/tf``           ``tf2_msgs/msg/TFMessage``     moving transforms, e.g. ``odom`` →
+                                                 ``base_link`` (``T_WR``) per frame
+``/tf_static``    ``tf2_msgs/msg/TFMessage``     fixed transforms, written once each, e.g.
+                                                 ``base_link`` → ``radar`` (the mount ``T_RS``)
 ``/emfall/...``,  ``emfall.<Topic>``             any JSON value (``write_json``)
 ``/truth/...``    (jsonschema / json)
 ================= ============================== =============================================
@@ -22,6 +26,11 @@ row per target keeps every ``TRACK_DTYPE`` field by name, plots directly in Foxg
 presence, frame number and TI header fields, so a recording without ``/radar/raw`` (e.g.
 simulated) still replays into complete ``RadarFrame`` values. One ``/radar/tracks`` message
 is written per frame, with an empty ``tracks`` list when the radar reported none.
+
+Frames: ``radar`` is the sensor frame {S}, ``base_link`` the robot frame {R} and ``odom``
+the odometry world frame {W} (``FRAME_RADAR``, ``FRAME_BASE_LINK``, ``FRAME_ODOM``). With
+``/tf_static`` ``base_link`` → ``radar`` and ``/tf`` ``odom`` → ``base_link``, Foxglove's 3D
+panel (display frame ``odom``) places ``/radar/points`` in the room.
 
 Times: every message's ``log_time`` and ``publish_time`` are ``timestamp_s`` in integer
 nanoseconds (the source's clock; ROS 2 header stamps carry the same value). The MCAP
@@ -37,7 +46,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any, TypeVar
@@ -46,6 +55,7 @@ import numpy as np
 from mcap.well_known import MessageEncoding, Profile, SchemaEncoding
 from mcap.writer import CompressionType, Writer
 from mcap_ros2._dynamic import serialize_dynamic
+from numpy.typing import ArrayLike
 
 from emfall import __version__
 from emfall.errors import RecordingError
@@ -54,20 +64,28 @@ from emfall.io.ros2_msgs import (
     ODOMETRY_MSGDEF,
     POINTCLOUD2,
     POINTCLOUD2_MSGDEF,
+    TF_MESSAGE,
+    TF_MESSAGE_MSGDEF,
     UINT8_MULTIARRAY,
     UINT8_MULTIARRAY_MSGDEF,
     nanoseconds,
     odometry_message,
     pointcloud2_message,
+    tf_message,
     uint8_multiarray_message,
 )
 from emfall.types import RadarFrame, RobotState
 
 __all__ = [
+    "FRAME_BASE_LINK",
+    "FRAME_ODOM",
+    "FRAME_RADAR",
     "RADAR_TRACKS_SCHEMA",
     "TOPIC_ODOM",
     "TOPIC_POINTS",
     "TOPIC_RAW",
+    "TOPIC_TF",
+    "TOPIC_TF_STATIC",
     "TOPIC_TRACKS",
     "McapRecorder",
     "jsonable",
@@ -78,6 +96,13 @@ TOPIC_POINTS = "/radar/points"
 TOPIC_TRACKS = "/radar/tracks"
 TOPIC_RAW = "/radar/raw"
 TOPIC_ODOM = "/robot/odom"
+TOPIC_TF = "/tf"
+TOPIC_TF_STATIC = "/tf_static"
+
+#: Sensor frame {S} (``/radar/points``), robot frame {R} and odometry world frame {W}.
+FRAME_RADAR = "radar"
+FRAME_BASE_LINK = "base_link"
+FRAME_ODOM = "odom"
 
 _T = TypeVar("_T")
 
@@ -207,8 +232,10 @@ class McapRecorder:
     --------
     >>> with McapRecorder("out/run.mcap") as rec:  # doctest: +SKIP
     ...     rec.write_metadata("config", {"source": "sim"})
+    ...     rec.write_transforms(0.0, [("base_link", "radar", mount.T_RS)], static=True)
     ...     rec.write_frame(frame, raw=frame_bytes)
     ...     rec.write_odometry(robot_state)
+    ...     rec.write_transforms(robot_state.timestamp_s, [("odom", "base_link", robot_state.T_WR)])
     ...     rec.write_json("/emfall/events", frame.timestamp_s, {"events": []})
     """
 
@@ -231,6 +258,7 @@ class McapRecorder:
         self._channels: dict[str, int] = {}
         self._encoders: dict[str, Callable[[Any], bytes]] = {}
         self._sequence: dict[str, int] = {}
+        self._static_children: set[str] = set()
         self.messages_written = 0
 
     # -- lifecycle ---------------------------------------------------------------------
@@ -320,7 +348,7 @@ class McapRecorder:
             TOPIC_POINTS,
             POINTCLOUD2,
             POINTCLOUD2_MSGDEF,
-            pointcloud2_message(frame.points, timestamp_s=frame.timestamp_s, frame_id="radar"),
+            pointcloud2_message(frame.points, timestamp_s=frame.timestamp_s, frame_id=FRAME_RADAR),
             log_ns,
             seq,
         )
@@ -350,7 +378,11 @@ class McapRecorder:
         )
 
     def write_odometry(
-        self, state: RobotState, *, frame_id: str = "odom", child_frame_id: str = "base_link"
+        self,
+        state: RobotState,
+        *,
+        frame_id: str = FRAME_ODOM,
+        child_frame_id: str = FRAME_BASE_LINK,
     ) -> None:
         """Write ``state`` on ``/robot/odom`` as ``nav_msgs/msg/Odometry``."""
         msg = odometry_message(state, frame_id=frame_id, child_frame_id=child_frame_id)
@@ -362,6 +394,61 @@ class McapRecorder:
             nanoseconds(state.timestamp_s),
             self._next_sequence(TOPIC_ODOM),
         )
+
+    def write_transforms(
+        self,
+        timestamp_s: float,
+        transforms: Sequence[tuple[str, str, ArrayLike]],
+        *,
+        static: bool = False,
+    ) -> None:
+        """Write one ``tf2_msgs/msg/TFMessage`` on ``/tf`` (or ``/tf_static``).
+
+        Parameters
+        ----------
+        timestamp_s
+            Log time and header stamp of every transform (s, >= 0).
+        transforms
+            ``(parent, child, T)`` triples; ``T`` is the ``(4, 4)`` rigid transform child →
+            parent, i.e. the child frame's pose in the parent (``(FRAME_BASE_LINK,
+            FRAME_RADAR, mount.T_RS)``, ``(FRAME_ODOM, FRAME_BASE_LINK, state.T_WR)``).
+        static
+            Write on ``/tf_static``: transforms that never change, written once per child
+            frame, before the data that needs them (tf keeps the latest static transform of
+            each child for all times).
+
+        Raises
+        ------
+        ValueError
+            When ``transforms`` is empty, a transform is not a finite rigid ``(4, 4)``, a
+            frame name is empty or equals its parent, or (``static``) a child frame already
+            has a static transform in this recording.
+        """
+        if len(transforms) == 0:
+            raise ValueError(
+                f"transforms must hold at least one (parent, child, T); got {transforms!r}"
+            )
+        msg = tf_message(transforms, timestamp_s=timestamp_s)
+        topic = TOPIC_TF_STATIC if static else TOPIC_TF
+        children = [child for _parent, child, _T in transforms]
+        if static:
+            again = sorted(self._static_children.intersection(children))
+            again += sorted({c for c in children if children.count(c) > 1} - set(again))
+            if again:
+                raise ValueError(
+                    f"static transforms are written once per child frame; got {again} again "
+                    f"in {self.path}"
+                )
+        self._write_ros2(
+            topic,
+            TF_MESSAGE,
+            TF_MESSAGE_MSGDEF,
+            msg,
+            nanoseconds(timestamp_s),
+            self._next_sequence(topic),
+        )
+        if static:
+            self._static_children.update(children)
 
     def write_json(
         self,

@@ -1,11 +1,19 @@
-"""ROS 2 message definitions and PointCloud2 / Odometry conversions for MCAP recordings.
+"""ROS 2 message definitions and PointCloud2 / Odometry / TF conversions for MCAP recordings.
 
 MCAP files with the ``ros2`` profile carry, for every schema, the full message definition
 in rosbag2's concatenated ``.msg`` form: the top-level definition first, then each nested
 type in a section that starts with a line of 80 ``=`` and a ``MSG: pkg/Type`` line. The
 texts below list the fields of the ROS 2 interfaces (``common_interfaces``: ``std_msgs``,
-``sensor_msgs``, ``geometry_msgs``, ``nav_msgs``; ``rcl_interfaces``: ``builtin_interfaces``)
-without their comments.
+``sensor_msgs``, ``geometry_msgs``, ``nav_msgs``; ``geometry2``: ``tf2_msgs``;
+``rcl_interfaces``: ``builtin_interfaces``) without their comments.
+
+Transforms (``/tf``, ``/tf_static``)
+------------------------------------
+``tf2_msgs/msg/TFMessage`` is a list of ``geometry_msgs/TransformStamped``: header
+``frame_id`` is the parent frame, ``child_frame_id`` the child, and ``transform`` the pose
+of the child in the parent, i.e. the 4x4 ``T_parent_child`` that maps child coordinates to
+parent coordinates (``T_RS`` for ``base_link`` → ``radar``, ``T_WR`` for ``odom`` →
+``base_link``). The rotation is a unit quaternion in ROS order ``[x, y, z, w]``.
 
 PointCloud2 layout used by emfall (``/radar/points``)
 -----------------------------------------------------
@@ -33,10 +41,11 @@ padding and byte order, and fill fields a cloud lacks (``noise`` → NaN, ``snr`
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from emfall.errors import FileFormatError
 from emfall.geometry import quaternion_to_rotation, rotation_to_quaternion
@@ -48,6 +57,8 @@ __all__ = [
     "POINTCLOUD2",
     "POINTCLOUD2_MSGDEF",
     "POINTFIELD_DATATYPES",
+    "TF_MESSAGE",
+    "TF_MESSAGE_MSGDEF",
     "UINT8_MULTIARRAY",
     "UINT8_MULTIARRAY_MSGDEF",
     "nanoseconds",
@@ -57,12 +68,16 @@ __all__ = [
     "robot_state_from_odometry",
     "seconds_from_stamp",
     "stamp_from_seconds",
+    "tf_message",
+    "transform_stamped_message",
+    "transforms_from_tf_message",
     "uint8_multiarray_message",
 ]
 
 POINTCLOUD2 = "sensor_msgs/msg/PointCloud2"
 ODOMETRY = "nav_msgs/msg/Odometry"
 UINT8_MULTIARRAY = "std_msgs/msg/UInt8MultiArray"
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 
 _SEPARATOR = "=" * 80
 
@@ -109,6 +124,9 @@ _VECTOR3 = "float64 x\nfloat64 y\nfloat64 z\n"
 _UINT8_MULTIARRAY = "MultiArrayLayout layout\nuint8[] data\n"
 _MULTIARRAY_LAYOUT = "MultiArrayDimension[] dim\nuint32 data_offset\n"
 _MULTIARRAY_DIMENSION = "string label\nuint32 size\nuint32 stride\n"
+_TF_MESSAGE = "geometry_msgs/TransformStamped[] transforms\n"
+_TRANSFORM_STAMPED = "std_msgs/Header header\nstring child_frame_id\nTransform transform\n"
+_TRANSFORM = "Vector3 translation\nQuaternion rotation\n"
 
 
 def _concatenate(top: str, nested: list[tuple[str, str]]) -> str:
@@ -148,6 +166,19 @@ UINT8_MULTIARRAY_MSGDEF = _concatenate(
     [
         ("std_msgs/MultiArrayLayout", _MULTIARRAY_LAYOUT),
         ("std_msgs/MultiArrayDimension", _MULTIARRAY_DIMENSION),
+    ],
+)
+
+#: ``tf2_msgs/msg/TFMessage`` (``/tf``, ``/tf_static``) with its dependencies.
+TF_MESSAGE_MSGDEF = _concatenate(
+    _TF_MESSAGE,
+    [
+        ("geometry_msgs/TransformStamped", _TRANSFORM_STAMPED),
+        ("std_msgs/Header", _HEADER),
+        ("builtin_interfaces/Time", _TIME),
+        ("geometry_msgs/Transform", _TRANSFORM),
+        ("geometry_msgs/Vector3", _VECTOR3),
+        ("geometry_msgs/Quaternion", _QUATERNION),
     ],
 )
 
@@ -355,3 +386,98 @@ def uint8_multiarray_message(data: bytes) -> dict[str, Any]:
         },
         "data": bytes(data),
     }
+
+
+def _checked_transform(T: ArrayLike, what: str) -> NDArray[np.float64]:
+    """``T`` as a finite ``(4, 4)`` rigid transform, or ``ValueError`` naming ``what``."""
+    M = np.asarray(T, dtype=np.float64)
+    if M.shape != (4, 4):
+        raise ValueError(f"transform {what} must have shape (4, 4); got {M.shape}")
+    if not np.isfinite(M).all():
+        raise ValueError(f"transform {what} must be finite; got {M.tolist()}")
+    R = M[:3, :3]
+    # 1e-6 keeps float32-rounded poses valid while rejecting scalings and shears.
+    if (
+        not np.allclose(R @ R.T, np.eye(3), atol=1e-6)
+        or np.linalg.det(R) <= 0
+        or not np.allclose(M[3], [0.0, 0.0, 0.0, 1.0])
+    ):
+        raise ValueError(
+            f"transform {what} must be rigid (orthonormal rotation with det +1, last row "
+            f"0 0 0 1); got {M.tolist()}"
+        )
+    return M
+
+
+def transform_stamped_message(
+    T: ArrayLike, *, timestamp_s: float, frame_id: str, child_frame_id: str
+) -> dict[str, Any]:
+    """A ``geometry_msgs/msg/TransformStamped`` (dict for the CDR encoder).
+
+    Parameters
+    ----------
+    T
+        ``(4, 4)`` rigid transform child → parent (the pose of ``child_frame_id`` in
+        ``frame_id``; metres).
+    timestamp_s
+        Header stamp (s, >= 0).
+    frame_id, child_frame_id
+        Parent and child frame names (non-empty, different).
+
+    Raises
+    ------
+    ValueError
+        When a frame name is empty or both are equal, or ``T`` is not a finite rigid
+        ``(4, 4)`` transform.
+    """
+    if not frame_id or not child_frame_id or frame_id == child_frame_id:
+        raise ValueError(
+            "transform frame names must be non-empty and different; "
+            f"got parent {frame_id!r}, child {child_frame_id!r}"
+        )
+    M = _checked_transform(T, f"{frame_id}->{child_frame_id}")
+    q = rotation_to_quaternion(M[:3, :3])
+    return {
+        "header": {"stamp": stamp_from_seconds(timestamp_s), "frame_id": frame_id},
+        "child_frame_id": child_frame_id,
+        "transform": {
+            "translation": {"x": float(M[0, 3]), "y": float(M[1, 3]), "z": float(M[2, 3])},
+            "rotation": {"x": float(q[0]), "y": float(q[1]), "z": float(q[2]), "w": float(q[3])},
+        },
+    }
+
+
+def tf_message(
+    transforms: Sequence[tuple[str, str, ArrayLike]], *, timestamp_s: float
+) -> dict[str, Any]:
+    """A ``tf2_msgs/msg/TFMessage`` (dict for the CDR encoder), all stamped ``timestamp_s``.
+
+    Parameters
+    ----------
+    transforms
+        ``(parent, child, T)`` triples; ``T`` is the ``(4, 4)`` child → parent transform.
+    timestamp_s
+        Stamp of every transform (s, >= 0).
+    """
+    return {
+        "transforms": [
+            transform_stamped_message(
+                T, timestamp_s=timestamp_s, frame_id=parent, child_frame_id=child
+            )
+            for parent, child, T in transforms
+        ]
+    }
+
+
+def transforms_from_tf_message(msg: Any) -> list[tuple[str, str, NDArray[np.float64]]]:
+    """``(parent, child, T)`` triples of a decoded ``tf2_msgs/msg/TFMessage`` (inverse of
+    ``tf_message``; ``T`` is ``(4, 4)`` child → parent)."""
+    out: list[tuple[str, str, NDArray[np.float64]]] = []
+    for ts in msg.transforms:
+        p = ts.transform.translation
+        o = ts.transform.rotation
+        T = np.eye(4)
+        T[:3, :3] = quaternion_to_rotation([o.x, o.y, o.z, o.w])
+        T[:3, 3] = [p.x, p.y, p.z]
+        out.append((str(ts.header.frame_id), str(ts.child_frame_id), T))
+    return out

@@ -10,13 +10,20 @@ from typing import Any, TypeVar
 
 from emfall.config import EmfallConfig, config_to_dict
 from emfall.errors import RecordingError
-from emfall.io.recording import McapRecorder
+from emfall.geometry import RadarMount
+from emfall.io.recording import FRAME_BASE_LINK, FRAME_ODOM, FRAME_RADAR, McapRecorder
 from emfall.io.ti import encode_frame
 from emfall.sim.scene import Scene, SceneSimulator
 from emfall.sim.truth import SimFrame
 from emfall.types import RobotState
 
-__all__ = ["TOPIC_TRUTH", "truth_message", "write_scene"]
+__all__ = [
+    "TOPIC_TRUTH",
+    "truth_message",
+    "write_mount_tf",
+    "write_odometry_with_tf",
+    "write_scene",
+]
 
 T = TypeVar("T")
 Progress = Callable[[Iterable[T], int], Iterator[T]]
@@ -43,6 +50,25 @@ def truth_message(frame: SimFrame) -> dict[str, Any]:
     }
 
 
+def write_mount_tf(recorder: McapRecorder, timestamp_s: float, mount: RadarMount) -> None:
+    """Write ``/tf_static`` ``base_link`` → ``radar``: the nominal mount ``T_RS``.
+
+    On a walking platform the simulated sensor also bobs vertically (``GaitBob``, ±1–3 cm);
+    that bob is not in the static transform, so in Foxglove the cloud can sit up to a few
+    centimetres off the true sensor height while the robot walks.
+    """
+    recorder.write_transforms(
+        timestamp_s, [(FRAME_BASE_LINK, FRAME_RADAR, mount.T_RS)], static=True
+    )
+
+
+def write_odometry_with_tf(recorder: McapRecorder, state: RobotState) -> None:
+    """Write ``/tf`` ``odom`` → ``base_link`` (``state.T_WR``) and ``/robot/odom`` at
+    ``state.timestamp_s``."""
+    recorder.write_odometry(state)
+    recorder.write_transforms(state.timestamp_s, [(FRAME_ODOM, FRAME_BASE_LINK, state.T_WR)])
+
+
 def _identity(items: Iterable[Any], total: int) -> Iterator[Any]:
     yield from items
 
@@ -61,7 +87,12 @@ def write_scene(
 
     MCAP topics: ``/radar/points`` (``sensor_msgs/msg/PointCloud2``, frame_id ``radar``),
     ``/robot/odom`` (``nav_msgs/msg/Odometry``, with drift, as a robot would report it),
+    ``/tf_static`` (``base_link`` → ``radar``, the platform's mount, once before the first
+    frame), ``/tf`` (``odom`` → ``base_link`` from the same odometry, every frame),
     ``/truth/objects`` (JSON) and, with ``uart_path``, ``/radar/raw`` (the TI frame bytes).
+    Foxglove's 3D panel with display frame ``odom`` then shows the cloud in the room. The
+    static mount leaves out the simulated gait bob (see ``write_mount_tf``); the true
+    (undrifted) robot pose is only in ``/truth/objects``, not in tf.
     The UART file holds the TI frames back to back, exactly as the data port would send them.
     """
     if demo not in ("3dpt", "oob"):
@@ -97,8 +128,10 @@ def write_scene(
                 uart.write(raw)
                 n_bytes += len(raw)
             if recorder is not None:
+                if n_frames == 0:
+                    write_mount_tf(recorder, frame.frame.timestamp_s, scene.platform.mount)
                 recorder.write_frame(frame.frame, raw=raw)
-                recorder.write_odometry(_stamped(odom, frame.frame.timestamp_s))
+                write_odometry_with_tf(recorder, _stamped(odom, frame.frame.timestamp_s))
                 recorder.write_json(TOPIC_TRUTH, frame.frame.timestamp_s, truth_message(frame))
             n_frames += 1
             n_points += frame.frame.num_points

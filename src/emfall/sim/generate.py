@@ -23,6 +23,7 @@ import numpy as np
 from emfall import __version__
 from emfall.config import EmfallConfig, config_to_dict
 from emfall.errors import DatasetError
+from emfall.geometry import RadarMount
 from emfall.sim import dataset as ds
 from emfall.sim.falls import FALL_KINDS
 from emfall.sim.person import Subject, sample_subject
@@ -107,7 +108,7 @@ def _simulate_one(job: tuple[SequenceSpec, EmfallConfig, str, tuple[str, ...]]) 
     file = f"sequences/{spec.seq_id}.npz"
     ds.write_sequence(Path(root) / file, arrays)
     if "mcap" in formats:
-        _write_mcap(Path(root) / "mcap" / f"{spec.seq_id}.mcap", run, spec)
+        _write_mcap(Path(root) / "mcap" / f"{spec.seq_id}.mcap", run, spec, scene.platform.mount)
     family = scene_family(spec.scene)
     return {
         "seq_id": spec.seq_id,
@@ -132,15 +133,17 @@ def _simulate_one(job: tuple[SequenceSpec, EmfallConfig, str, tuple[str, ...]]) 
     }
 
 
-def _write_mcap(path: Path, run: Any, spec: SequenceSpec) -> None:
+def _write_mcap(path: Path, run: Any, spec: SequenceSpec, mount: RadarMount) -> None:
     from emfall.io.recording import McapRecorder
-    from emfall.sim.export import TOPIC_TRUTH, truth_message
+    from emfall.sim.export import TOPIC_TRUTH, truth_message, write_mount_tf, write_odometry_with_tf
 
     with McapRecorder(path) as rec:
         rec.write_metadata("emfall.sequence", {"seq_id": spec.seq_id, "label": spec.label})
-        for frame, odom in zip(run.frames, run.odometry, strict=True):
+        for k, (frame, odom) in enumerate(zip(run.frames, run.odometry, strict=True)):
+            if k == 0:
+                write_mount_tf(rec, frame.frame.timestamp_s, mount)
             rec.write_frame(frame.frame)
-            rec.write_odometry(odom)
+            write_odometry_with_tf(rec, odom)
             rec.write_json(TOPIC_TRUTH, frame.frame.timestamp_s, truth_message(frame))
 
 
