@@ -293,6 +293,16 @@ def build_sequence(spec: SequenceSpec, config: EmfallConfig) -> tuple[Scene, dic
     family: SceneFamily = scene_family(spec.scene)
     rng = np.random.default_rng(spec.seed)
     room = make_room(family.room, np.random.default_rng([spec.seed, spec.room_variant]))
+    if family.dark:
+        # Low light changes behaviour, not radar physics: people move more cautiously.
+        spec = dataclasses.replace(
+            spec,
+            subject=dataclasses.replace(
+                spec.subject,
+                walk_speed_mps=max(0.6, 0.8 * spec.subject.walk_speed_mps),
+                tempo=min(2.0, 1.15 * spec.subject.tempo),
+            ),
+        )
     script, t0, event_xy, meta = _script_event(spec, room, rng)
     t0 = max(t0, 0.0)
     if t0 < PRE_CONTEXT_S:
