@@ -59,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         config=config,
         fall_probability=1.0,
+        fall_window=(0.25, 0.4),
     )
     mcap_path, uart_path = args.out / "demo.mcap", args.out / "demo_3dpt_uart.bin"
     print(
@@ -85,6 +86,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         config=config,
         fall_probability=1.0,
+        fall_window=(0.25, 0.4),
     )
     run_ = SceneSimulator(scene, seed=args.seed).run()
     png = plot_run(
@@ -97,5 +99,8 @@ def run(args: argparse.Namespace) -> int:
     if falls:
         print(f"the person falls at t = {falls[0]['t0']:.1f} s ({falls[0]['activity']})")
     print(f"picture: {png}")
-    print(f"open {mcap_path} in Foxglove (topics /radar/points, /truth/objects, /robot/odom)")
+    print(
+        f"open {mcap_path} in Foxglove (topics /radar/points, /robot/odom, /tf, /tf_static, "
+        "/truth/objects)"
+    )
     return 0

@@ -77,6 +77,7 @@ def wander_script(
     subject_seed: int,
     fall_probability: float,
     dark: bool,
+    fall_window: tuple[float, float] = (0.3, 0.7),
 ) -> tuple[Script, Person]:
     """A person's day in a room: walks, seats, standing, squats, maybe one fall."""
     subject = sample_subject(np.random.default_rng(subject_seed), f"free-{subject_seed}")
@@ -90,7 +91,7 @@ def wander_script(
     seats = [b for b in room.furniture if b.surface_z_m is not None and b.kind != "bed"]
     beds = list(room.boxes("bed"))
     will_fall = rng.random() < fall_probability
-    t_fall = float(rng.uniform(0.3, 0.7)) * duration_s
+    t_fall = float(rng.uniform(*fall_window)) * duration_s
     fallen = False
     while script.duration_s < duration_s:
         if will_fall and not fallen and script.duration_s >= t_fall:
@@ -142,8 +143,13 @@ def build_free_scene(
     config: EmfallConfig | None = None,
     fixed_radar: bool = False,
     fall_probability: float = 0.5,
+    fall_window: tuple[float, float] = (0.3, 0.7),
 ) -> Scene:
-    """A free-running scene of family ``scenario`` (``"S1"`` … ``"S8"``)."""
+    """A free-running scene of family ``scenario`` (``"S1"`` … ``"S8"``).
+
+    ``fall_window``: the fall (if any) starts with the first activity that begins after a
+    time drawn uniformly in this fraction of ``duration_s``.
+    """
     config = config or EmfallConfig()
     family = scene_family(scenario)
     rng = np.random.default_rng(seed)
