@@ -185,6 +185,80 @@ class RadarFrame:
         return replace(self, points=points)
 
 
+#: The slot descriptors of ``RadarFrame``, for :func:`_trusted_radar_frame`.
+_FRAME_SLOTS: dict[str, Any] = {name: vars(RadarFrame)[name] for name in RadarFrame.__slots__}
+_set_frame_number = _FRAME_SLOTS["frame_number"].__set__
+_set_timestamp_s = _FRAME_SLOTS["timestamp_s"].__set__
+_set_points = _FRAME_SLOTS["points"].__set__
+_set_tracks = _FRAME_SLOTS["tracks"].__set__
+_set_heights = _FRAME_SLOTS["heights"].__set__
+_set_presence = _FRAME_SLOTS["presence"].__set__
+_set_frame_period_s = _FRAME_SLOTS["frame_period_s"].__set__
+_set_target_index = _FRAME_SLOTS["target_index"].__set__
+_set_platform = _FRAME_SLOTS["platform"].__set__
+_set_version = _FRAME_SLOTS["version"].__set__
+_set_tlv_types = _FRAME_SLOTS["tlv_types"].__set__
+_set_range_profile = _FRAME_SLOTS["range_profile"].__set__
+_set_noise_profile = _FRAME_SLOTS["noise_profile"].__set__
+_set_stats = _FRAME_SLOTS["stats"].__set__
+_set_temperature = _FRAME_SLOTS["temperature"].__set__
+_set_time_cpu_cycles = _FRAME_SLOTS["time_cpu_cycles"].__set__
+_set_subframe_number = _FRAME_SLOTS["subframe_number"].__set__
+_set_unknown_tlvs = _FRAME_SLOTS["unknown_tlvs"].__set__
+if len(_FRAME_SLOTS) != 18:  # a new RadarFrame field must be set below as well
+    raise TypeError(f"_trusted_radar_frame sets 18 RadarFrame fields; got {list(_FRAME_SLOTS)}")
+
+
+def _trusted_radar_frame(
+    frame_number: int,
+    timestamp_s: float,
+    points: NDArray[np.void],
+    tracks: NDArray[np.void],
+    heights: NDArray[np.void],
+    presence: int | None,
+    frame_period_s: float | None,
+    target_index: NDArray[np.uint8] | None,
+    platform: int,
+    version: int,
+    tlv_types: tuple[int, ...],
+    range_profile: NDArray[np.uint16] | None,
+    noise_profile: NDArray[np.uint16] | None,
+    stats: NDArray[np.void] | None,
+    temperature: NDArray[np.void] | None,
+    time_cpu_cycles: int,
+    subframe_number: int,
+    unknown_tlvs: int,
+    /,
+) -> RadarFrame:
+    """A ``RadarFrame`` without ``__post_init__``: the TI decoder's fast path only.
+
+    The caller guarantees what ``__post_init__`` would establish: 1-D ``points`` / ``tracks``
+    / ``heights`` of exactly ``POINT_DTYPE`` / ``TRACK_DTYPE`` / ``HEIGHT_DTYPE``, a uint8
+    ``target_index``, and every array already read-only. Arguments are positional, in field
+    order.
+    """
+    frame: RadarFrame = object.__new__(RadarFrame)
+    _set_frame_number(frame, frame_number)
+    _set_timestamp_s(frame, timestamp_s)
+    _set_points(frame, points)
+    _set_tracks(frame, tracks)
+    _set_heights(frame, heights)
+    _set_presence(frame, presence)
+    _set_frame_period_s(frame, frame_period_s)
+    _set_target_index(frame, target_index)
+    _set_platform(frame, platform)
+    _set_version(frame, version)
+    _set_tlv_types(frame, tlv_types)
+    _set_range_profile(frame, range_profile)
+    _set_noise_profile(frame, noise_profile)
+    _set_stats(frame, stats)
+    _set_temperature(frame, temperature)
+    _set_time_cpu_cycles(frame, time_cpu_cycles)
+    _set_subframe_number(frame, subframe_number)
+    _set_unknown_tlvs(frame, unknown_tlvs)
+    return frame
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class RobotState:
     """The robot's pose and planar twist at ``timestamp_s``.

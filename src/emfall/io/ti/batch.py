@@ -11,7 +11,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from emfall.io.ti import wire
-from emfall.io.ti.decode import Found, compressed_points, oob_points, tracks_from_wire
+from emfall.io.ti.decode import Found, compressed_points, frozen, oob_points, tracks_from_wire
+from emfall.io.ti.validate import Header
 from emfall.types import RadarFrame
 
 __all__ = ["Item", "batch_points", "batch_tracks", "track_ids"]
@@ -33,11 +34,11 @@ class Item:
         "frame",
         "frame_number",
         "header",
+        "labels",
         "layout",
-        "points",
         "steps",
         "timestamp_s",
-        "tlvs",
+        "types",
     )
 
     def __init__(
@@ -49,17 +50,29 @@ class Item:
         self.steps = steps
         self.timestamp_s = timestamp_s
         self.frame: RadarFrame | None = None  # legacy frames are decoded at once
-        self.header: tuple[int, int, int, int, int, int, int, int] = (0,) * 8
-        self.tlvs: list[tuple[int, int, int]] = []
+        self.header: Header = (0,) * 8
+        self.types: tuple[int, ...] = ()
         self.found: Found = {}
-        self.points: NDArray[np.void] | None = None
+        #: TLV 1011 bytes of the NEXT frame, one per point of this frame (or ``None``).
+        self.labels: bytes | None = None
+
+
+def _label(points: NDArray[np.void], labels: list[bytes | None], counts: list[int]) -> None:
+    """Write TLV 1011 labels into ``points["track_id"]`` (frames without labels keep -1)."""
+    if not any(labels):
+        return
+    joined = b"".join(
+        b"\xff" * count if raw is None else raw for raw, count in zip(labels, counts, strict=True)
+    )
+    points["track_id"] = track_ids(np.frombuffer(joined, np.uint8))
 
 
 def batch_points(items: list[Item]) -> list[NDArray[np.void] | None]:
     """Points of SDK frames, decoded in one vectorised pass per point format.
 
-    Frames whose TLV 1020 unit headers differ, or out-of-box frames some of which lack
-    TLV 7, fall back to one pass per frame. Each frame gets a slice of the shared array.
+    ``Item.labels`` (the next frame's TLV 1011) become ``track_id``. Frames whose TLV 1020
+    unit headers differ, or out-of-box frames some of which lack TLV 7, fall back to one pass
+    per frame. Each frame gets a read-only slice of the shared array (``None``: no points).
     """
     out: list[NDArray[np.void] | None] = [None] * len(items)
     compressed = []
@@ -76,45 +89,47 @@ def batch_points(items: list[Item]) -> list[NDArray[np.void] | None]:
         units = {
             items[k].data[off : off + 20] for k, (off, _) in zip(compressed, spans, strict=True)
         }
-        if len(units) == 1:
-            joined = units.pop() + b"".join(
+        groups = [compressed] if len(units) == 1 else [[k] for k in compressed]
+        for group in groups:
+            spans = [items[k].found[wire.TLV_COMPRESSED_POINTS] for k in group]
+            first = spans[0][0]
+            joined = items[group[0]].data[first : first + 20] + b"".join(
                 items[k].data[off + 20 : off + length]
-                for k, (off, length) in zip(compressed, spans, strict=True)
+                for k, (off, length) in zip(group, spans, strict=True)
             )
             counts = [(length - 20) // 8 for _, length in spans]
-            split_into(out, compressed, counts, compressed_points(joined, 0, sum(counts)))
-        else:
-            for k, (off, length) in zip(compressed, spans, strict=True):
-                out[k] = compressed_points(items[k].data, off, (length - 20) // 8)
+            pts = compressed_points(joined, 0, sum(counts))
+            _label(pts, [items[k].labels for k in group], counts)
+            split_into(out, group, counts, frozen(pts))
     if cartesian:
         if all(wire.TLV_SIDE_INFO in items[k].found for k in cartesian):
-            counts = [items[k].header[5] for k in cartesian]
+            groups = [cartesian]
+        else:
+            groups = [[k] for k in cartesian]
+        for group in groups:
+            counts = [items[k].header[5] for k in group]
             xyz = b"".join(
                 items[k].data[off : off + length]
-                for k in cartesian
+                for k in group
                 for off, length in (items[k].found[wire.TLV_DETECTED_POINTS],)
             )
+            sides = [items[k].found.get(wire.TLV_SIDE_INFO) for k in group]
             side = b"".join(
-                items[k].data[off : off + length]
-                for k in cartesian
-                for off, length in (items[k].found[wire.TLV_SIDE_INFO],)
+                items[k].data[span[0] : span[0] + span[1]]
+                for k, span in zip(group, sides, strict=True)
+                if span is not None
             )
-            split_into(out, cartesian, counts, oob_points(xyz + side, 0, sum(counts), len(xyz)))
-        else:
-            for k in cartesian:
-                found = items[k].found
-                side_tlv = found.get(wire.TLV_SIDE_INFO)
-                out[k] = oob_points(
-                    items[k].data,
-                    found[wire.TLV_DETECTED_POINTS][0],
-                    items[k].header[5],
-                    None if side_tlv is None else side_tlv[0],
-                )
+            pts = oob_points(xyz + side, 0, sum(counts), None if sides[0] is None else len(xyz))
+            _label(pts, [items[k].labels for k in group], counts)
+            split_into(out, group, counts, frozen(pts))
     return out
 
 
 def batch_tracks(items: list[Item]) -> list[NDArray[np.void] | None]:
-    """TLV 1010 targets of SDK frames, converted in one pass (``None``: frame has none)."""
+    """TLV 1010 targets of SDK frames, converted in one pass (``None``: frame has none).
+
+    The slices are read-only.
+    """
     where = [k for k, item in enumerate(items) if wire.TLV_TARGET_LIST in item.found]
     out: list[NDArray[np.void] | None] = [None] * len(items)
     if not where:
@@ -125,7 +140,8 @@ def batch_tracks(items: list[Item]) -> list[NDArray[np.void] | None]:
     )
     size = wire.TARGET_DTYPE.itemsize
     counts = [length // size for _, length in spans]
-    split_into(out, where, counts, tracks_from_wire(joined, 0, len(joined) // size))
+    tracks = frozen(tracks_from_wire(joined, 0, len(joined) // size))
+    split_into(out, where, counts, tracks)  # slices of a read-only array are read-only
     return out
 
 
@@ -135,6 +151,7 @@ def split_into(
     counts: list[int],
     points: NDArray[np.void],
 ) -> None:
+    """Give ``out[k]`` for each ``k`` in ``where`` its ``count`` rows of ``points``, in order."""
     start = 0
     for k, count in zip(where, counts, strict=True):
         out[k] = points[start : start + count]

@@ -24,24 +24,50 @@ loop. The decoder has no clock: ``timestamp_s`` is whatever the caller passes.
 from __future__ import annotations
 
 import struct
-from typing import Final, Literal
+from typing import Any, Final, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from emfall.errors import FrameDecodeError
 from emfall.io.ti import wire
+from emfall.io.ti.validate import (
+    Found,
+    Header,
+    check_magic,
+    check_sdk_tlvs,
+    content_length,
+    parse_sdk_frame,
+    scan_sdk_frame,
+)
 from emfall.types import (
     HEIGHT_DTYPE,
     POINT_DTYPE,
     TRACK_DTYPE,
     RadarFrame,
+    _trusted_radar_frame,
     empty_heights,
     empty_points,
     empty_tracks,
 )
 
-__all__ = ["BytesLike", "Layout", "content_length", "decode_frame", "detect_layout"]
+__all__ = [
+    "NO_HEIGHTS",
+    "NO_POINTS",
+    "NO_TRACKS",
+    "BytesLike",
+    "Found",
+    "Layout",
+    "build_sdk_frame",
+    "check_sdk_tlvs",
+    "content_length",
+    "decode_frame",
+    "detect_layout",
+    "frozen",
+    "parse_sdk_frame",
+    "payload_view",
+    "scan_sdk_frame",
+]
 
 #: What the decoder accepts as a frame buffer.
 BytesLike = bytes | bytearray | memoryview
@@ -49,15 +75,7 @@ BytesLike = bytes | bytearray | memoryview
 Layout = Literal["auto", "sdk", "xwr14xx", "legacy"]
 _LAYOUTS: Final = ("auto", "sdk", "xwr14xx", "legacy")
 
-_HEADER: Final = struct.Struct("<8s8I")
-_HEADER14: Final = struct.Struct("<8s7I")
-_TLV: Final = struct.Struct("<II")
 _U32: Final = struct.Struct("<I")
-
-#: Header fields ``(version, total, platform, frame_number, time_cpu_cycles,
-#: num_detected_obj, num_tlvs, subframe_number)`` and ``[(type, payload_offset, length)]``.
-_Header = tuple[int, int, int, int, int, int, int, int]
-_Tlvs = list[tuple[int, int, int]]
 
 _TRACK_FIELDS: Final = TRACK_DTYPE.names or ()
 
@@ -120,7 +138,7 @@ def decode_frame(
         raise ValueError(f"layout must be one of {_LAYOUTS}; got {layout!r}")
     data = bytes(buf)
     if layout == "auto":
-        _check_magic(data)
+        check_magic(data)
         layout = detect_layout(data)
         if layout == "legacy":
             from emfall.io.ti.legacy import decode_legacy_frame
@@ -135,96 +153,8 @@ def decode_frame(
         from emfall.io.ti.legacy import decode_legacy_frame
 
         return decode_legacy_frame(data, timestamp_s=timestamp_s, frame_period_s=frame_period_s)
-    header, tlvs = parse_sdk_frame(data, xwr14xx=layout == "xwr14xx")
-    found = check_sdk_tlvs(header, tlvs)
-    return build_sdk_frame(data, header, tlvs, found, timestamp_s, frame_period_s)
-
-
-def content_length(data: bytes, layout: str) -> int:
-    """Bytes of header plus TLVs (without padding) of a frame that decoded with ``layout``."""
-    if layout == "legacy":
-        pos = wire.LEGACY_HEADER_SIZE
-        for _ in range(struct.unpack_from("<H", data, 44)[0]):
-            pos += _TLV.unpack_from(data, pos)[1]
-        return pos
-    pos = wire.HEADER_XWR14XX_SIZE if layout == "xwr14xx" else wire.HEADER_SIZE
-    for _ in range(_U32.unpack_from(data, 32)[0]):
-        pos += wire.TLV_HEADER_SIZE + _TLV.unpack_from(data, pos)[1]
-    return pos
-
-
-def _check_magic(data: bytes) -> None:
-    if data[:8] != wire.MAGIC:
-        raise FrameDecodeError(
-            f"bad magic word: expected {wire.MAGIC.hex()}, got {data[:8].hex() or 'nothing'}", 0
-        )
-
-
-def _check_total(data: bytes, total: int, header_size: int) -> None:
-    if total < header_size:
-        raise FrameDecodeError(
-            f"totalPacketLen {total} is smaller than the {header_size}-byte header", 12
-        )
-    if total != len(data):
-        raise FrameDecodeError(
-            f"totalPacketLen declares {total} bytes; the buffer holds {len(data)}", 12
-        )
-
-
-def parse_sdk_frame(data: bytes, *, xwr14xx: bool = False) -> tuple[_Header, _Tlvs]:
-    """Validate an SDK 3.x (or xWR1443) frame's framing and list its TLVs.
-
-    Returns the header fields and ``[(type, payload_offset, payload_length)]`` in wire order.
-    Element counts inside the TLVs are checked by :func:`build_sdk_frame`.
-    """
-    _check_magic(data)
-    header_size = wire.HEADER_XWR14XX_SIZE if xwr14xx else wire.HEADER_SIZE
-    if len(data) < header_size:
-        raise FrameDecodeError(
-            f"frame header needs {header_size} bytes; the buffer holds {len(data)}", len(data)
-        )
-    header: _Header
-    if xwr14xx:
-        _, *fields = _HEADER14.unpack_from(data, 0)
-        header = (*fields, 0)
-    else:
-        _, *fields = _HEADER.unpack_from(data, 0)
-        header = tuple(fields)
-    total = header[1]
-    _check_total(data, total, header_size)
-    if total % wire.PACKET_ALIGN:
-        raise FrameDecodeError(
-            f"totalPacketLen {total} is not a multiple of {wire.PACKET_ALIGN}", 12
-        )
-    num_tlvs = header[6]
-    tlvs: _Tlvs = []
-    pos = header_size
-    for i in range(num_tlvs):
-        if pos + wire.TLV_HEADER_SIZE > total:
-            raise FrameDecodeError(
-                f"TLV header {i + 1} of {num_tlvs} runs past the frame end ({total} bytes)", pos
-            )
-        tlv_type, length = _TLV.unpack_from(data, pos)
-        pos += wire.TLV_HEADER_SIZE
-        if pos + length > total:
-            raise FrameDecodeError(
-                f"TLV {tlv_type} declares {length} bytes past the frame end "
-                f"({pos + length} > {total})",
-                pos,
-            )
-        tlvs.append((tlv_type, pos, length))
-        pos += length
-    if wire.align_up(pos) != total:
-        raise FrameDecodeError(
-            f"header and TLVs end at byte {pos}, padded to {wire.align_up(pos)}; "
-            f"totalPacketLen says {total}",
-            12,
-        )
-    return header, tlvs
-
-
-def _size_error(tlv_type: int, length: int, expected: str, offset: int) -> FrameDecodeError:
-    return FrameDecodeError(f"TLV {tlv_type} holds {length} bytes; expected {expected}", offset - 8)
+    header, types, found = scan_sdk_frame(data, xwr14xx=layout == "xwr14xx")
+    return build_sdk_frame(data, header, types, found, timestamp_s, frame_period_s)
 
 
 def oob_points(data: bytes, off: int, n: int, side_off: int | None) -> NDArray[np.void]:
@@ -279,64 +209,7 @@ def tracks_from_wire(data: bytes, off: int, m: int) -> NDArray[np.void]:
     return out
 
 
-#: ``{type: (payload_offset, payload_length)}`` of a validated frame.
-Found = dict[int, tuple[int, int]]
-
-_FIXED_SIZES: Final = {
-    wire.TLV_STATS: wire.STATS_DTYPE.itemsize,
-    wire.TLV_TEMPERATURE: wire.TEMPERATURE_WIRE_DTYPE.itemsize,
-    wire.TLV_PRESENCE: 4,
-}
-_ROW_SIZES: Final = {
-    wire.TLV_TARGET_LIST: wire.TARGET_DTYPE.itemsize,
-    wire.TLV_TARGET_HEIGHT: HEIGHT_DTYPE.itemsize,
-}
-
-
-def check_sdk_tlvs(header: _Header, tlvs: _Tlvs) -> Found:
-    """Check repeats and element counts of the TLVs listed by :func:`parse_sdk_frame`.
-
-    Returns ``{type: (payload_offset, payload_length)}``; after this, building the frame
-    cannot fail.
-    """
-    num_obj = header[5]
-    found: Found = {}
-    for tlv_type, off, length in tlvs:
-        if tlv_type in found:
-            raise FrameDecodeError(f"TLV {tlv_type} appears twice", off - 8)
-        found[tlv_type] = (off, length)
-    for tlv_type, (off, length) in found.items():
-        if tlv_type == wire.TLV_DETECTED_POINTS:
-            if length != 16 * num_obj:
-                raise _size_error(
-                    tlv_type, length, f"16 bytes × numDetectedObj {num_obj} = {16 * num_obj}", off
-                )
-        elif tlv_type == wire.TLV_SIDE_INFO:
-            if wire.TLV_DETECTED_POINTS not in found:
-                if length:
-                    raise FrameDecodeError(
-                        f"TLV 7 holds {length} bytes of side info but the frame has no TLV 1",
-                        off - 8,
-                    )
-            elif length != 4 * num_obj:
-                raise _size_error(
-                    tlv_type, length, f"4 bytes × numDetectedObj {num_obj} = {4 * num_obj}", off
-                )
-        elif tlv_type == wire.TLV_COMPRESSED_POINTS:
-            if length < 20 or (length - 20) % 8:
-                raise _size_error(tlv_type, length, "20 + 8 × N", off)
-        elif tlv_type in (wire.TLV_RANGE_PROFILE, wire.TLV_NOISE_PROFILE):
-            if length % 2:
-                raise _size_error(tlv_type, length, "an even number (uint16 bins)", off)
-        elif tlv_type in _FIXED_SIZES:
-            if length != _FIXED_SIZES[tlv_type]:
-                raise _size_error(tlv_type, length, str(_FIXED_SIZES[tlv_type]), off)
-        elif tlv_type in _ROW_SIZES and length % _ROW_SIZES[tlv_type]:
-            raise _size_error(tlv_type, length, f"a multiple of {_ROW_SIZES[tlv_type]}", off)
-    return found
-
-
-def sdk_point_count(header: _Header, found: Found) -> int:
+def sdk_point_count(header: Header, found: Found) -> int:
     """Number of points a validated frame carries (TLV 1 or TLV 1020)."""
     if wire.TLV_DETECTED_POINTS in found:
         return header[5]
@@ -344,82 +217,128 @@ def sdk_point_count(header: _Header, found: Found) -> int:
     return 0 if cp is None else (cp[1] - 20) // 8
 
 
+#: TLV types ``build_sdk_frame`` decodes; the others are counted in ``unknown_tlvs``.
+_DECODED_TLVS: Final = frozenset(
+    {
+        wire.TLV_DETECTED_POINTS,
+        wire.TLV_SIDE_INFO,
+        wire.TLV_COMPRESSED_POINTS,
+        wire.TLV_RANGE_PROFILE,
+        wire.TLV_NOISE_PROFILE,
+        wire.TLV_STATS,
+        wire.TLV_TEMPERATURE,
+        wire.TLV_TARGET_LIST,
+        wire.TLV_TARGET_INDEX,
+        wire.TLV_TARGET_HEIGHT,
+        wire.TLV_PRESENCE,
+    }
+)
+#: Shared read-only empty arrays for frames without the TLV.
+NO_POINTS: Final = empty_points()
+NO_TRACKS: Final = empty_tracks()
+NO_HEIGHTS: Final = empty_heights()
+
+
+def frozen(array: NDArray[Any]) -> NDArray[Any]:
+    """Clear the write flag of an array the decoder just made (no view needed)."""
+    array.flags.writeable = False
+    return array
+
+
+def payload_view(data: bytes, dtype: np.dtype[Any] | str, count: int, off: int) -> NDArray[Any]:
+    """A read-only array over ``count`` elements of ``data`` at ``off`` (no copy when aligned).
+
+    ``data`` must be ``bytes`` (immutable: ``np.frombuffer`` gives a read-only view).
+    """
+    array = np.frombuffer(data, dtype, count, off)
+    return array if array.flags.aligned else frozen(array.copy())
+
+
+def _points(data: bytes, num_obj: int, found: Found) -> NDArray[np.void]:
+    """Decode TLV 1 (+ 7) or TLV 1020; with both, the later one in the frame wins."""
+    cart = found.get(wire.TLV_DETECTED_POINTS)
+    comp = found.get(wire.TLV_COMPRESSED_POINTS)
+    if cart is not None and not num_obj:
+        cart = None
+    if comp is not None and comp[1] <= 20:
+        comp = None
+    if comp is not None and (cart is None or comp[0] > cart[0]):
+        return frozen(compressed_points(data, comp[0], (comp[1] - 20) // 8))
+    if cart is not None:
+        side = found.get(wire.TLV_SIDE_INFO)
+        return frozen(oob_points(data, cart[0], num_obj, None if side is None else side[0]))
+    return NO_POINTS
+
+
 def build_sdk_frame(
     data: bytes,
-    header: _Header,
-    tlvs: _Tlvs,
+    header: Header,
+    types: tuple[int, ...],
     found: Found,
     timestamp_s: float,
     frame_period_s: float | None,
     points: NDArray[np.void] | None = None,
     tracks: NDArray[np.void] | None = None,
 ) -> RadarFrame:
-    """Turn a frame validated by :func:`parse_sdk_frame` and :func:`check_sdk_tlvs` into a
-    ``RadarFrame``. ``points`` / ``tracks`` (already decoded, e.g. in a batch) replace
-    TLV 1 / 1020 and TLV 1010."""
-    version, _, platform, frame_number, cycles, num_obj, _, subframe = header
-    decode_tracks = tracks is None
-    if tracks is None:
-        tracks = empty_tracks()
-    heights = empty_heights()
-    presence: int | None = None
-    target_index: NDArray[np.uint8] | None = None
-    range_profile: NDArray[np.uint16] | None = None
-    noise_profile: NDArray[np.uint16] | None = None
-    stats: NDArray[np.void] | None = None
-    temperature: NDArray[np.void] | None = None
-    unknown = 0
-    decode_points = points is None
-    for tlv_type, (off, length) in found.items():
-        if tlv_type == wire.TLV_DETECTED_POINTS:
-            if decode_points and num_obj:
-                side = found.get(wire.TLV_SIDE_INFO)
-                points = oob_points(data, off, num_obj, None if side is None else side[0])
-        elif tlv_type == wire.TLV_SIDE_INFO:
-            pass
-        elif tlv_type == wire.TLV_COMPRESSED_POINTS:
-            if decode_points and length > 20:
-                points = compressed_points(data, off, (length - 20) // 8)
-        elif tlv_type in (wire.TLV_RANGE_PROFILE, wire.TLV_NOISE_PROFILE):
-            profile = np.frombuffer(data, "<u2", length // 2, off).copy()
-            if tlv_type == wire.TLV_RANGE_PROFILE:
-                range_profile = profile
-            else:
-                noise_profile = profile
-        elif tlv_type == wire.TLV_STATS:
-            stats = np.frombuffer(data, wire.STATS_DTYPE, 1, off).copy()
-        elif tlv_type == wire.TLV_TEMPERATURE:
-            temperature = np.frombuffer(data, wire.TEMPERATURE_WIRE_DTYPE, 1, off).copy()
-        elif tlv_type == wire.TLV_TARGET_LIST:
-            if decode_tracks:
-                tracks = tracks_from_wire(data, off, length // wire.TARGET_DTYPE.itemsize)
-        elif tlv_type == wire.TLV_TARGET_INDEX:
-            target_index = np.frombuffer(data, np.uint8, length, off).copy()
-        elif tlv_type == wire.TLV_TARGET_HEIGHT:
-            heights = np.frombuffer(data, HEIGHT_DTYPE, length // HEIGHT_DTYPE.itemsize, off)
-            heights = heights.copy()
-        elif tlv_type == wire.TLV_PRESENCE:
-            presence = _U32.unpack_from(data, off)[0]
-        else:
-            unknown += 1
+    """Turn a frame validated by :func:`~emfall.io.ti.validate.scan_sdk_frame` into a
+    ``RadarFrame``.
 
-    return RadarFrame(
-        frame_number=frame_number,
-        timestamp_s=timestamp_s,
-        points=empty_points() if points is None else points,
-        tracks=tracks,
-        heights=heights,
-        presence=presence,
-        frame_period_s=frame_period_s,
-        target_index=target_index,
-        platform=platform,
-        version=version,
-        tlv_types=tuple(t for t, _, _ in tlvs),
-        range_profile=range_profile,
-        noise_profile=noise_profile,
-        stats=stats,
-        temperature=temperature,
-        time_cpu_cycles=cycles,
-        subframe_number=subframe,
-        unknown_tlvs=unknown,
+    ``data`` is the frame's ``bytes``; small payloads (heights, target index, profiles,
+    stats, temperature) become read-only views into it. ``points`` / ``tracks`` (already
+    decoded, e.g. in a batch, and read-only) replace TLV 1 / 1020 and TLV 1010.
+    """
+    version, _, platform, frame_number, cycles, num_obj, _, subframe = header
+    get = found.get
+    if points is None:
+        points = _points(data, num_obj, found)
+    if tracks is None:
+        span = get(wire.TLV_TARGET_LIST)
+        tracks = (
+            NO_TRACKS
+            if span is None
+            else frozen(tracks_from_wire(data, span[0], span[1] // wire.TARGET_DTYPE.itemsize))
+        )
+    span = get(wire.TLV_TARGET_HEIGHT)
+    heights = (
+        NO_HEIGHTS
+        if span is None
+        else payload_view(data, HEIGHT_DTYPE, span[1] // HEIGHT_DTYPE.itemsize, span[0])
+    )
+    span = get(wire.TLV_TARGET_INDEX)
+    target_index = None if span is None else payload_view(data, "u1", span[1], span[0])
+    span = get(wire.TLV_PRESENCE)
+    presence = None if span is None else _U32.unpack_from(data, span[0])[0]
+    unknown = 0 if _DECODED_TLVS.issuperset(types) else len(found.keys() - _DECODED_TLVS)
+    range_profile = noise_profile = stats = temperature = None
+    span = get(wire.TLV_RANGE_PROFILE)
+    if span is not None:
+        range_profile = payload_view(data, "<u2", span[1] // 2, span[0])
+    span = get(wire.TLV_NOISE_PROFILE)
+    if span is not None:
+        noise_profile = payload_view(data, "<u2", span[1] // 2, span[0])
+    span = get(wire.TLV_STATS)
+    if span is not None:
+        stats = payload_view(data, wire.STATS_DTYPE, 1, span[0])
+    span = get(wire.TLV_TEMPERATURE)
+    if span is not None:
+        temperature = payload_view(data, wire.TEMPERATURE_WIRE_DTYPE, 1, span[0])
+    return _trusted_radar_frame(
+        frame_number,
+        timestamp_s,
+        points,
+        tracks,
+        heights,
+        presence,
+        frame_period_s,
+        target_index,
+        platform,
+        version,
+        types,
+        range_profile,
+        noise_profile,
+        stats,
+        temperature,
+        cycles,
+        subframe,
+        unknown,
     )

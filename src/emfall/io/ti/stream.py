@@ -41,22 +41,20 @@ import time
 from collections.abc import Callable
 from typing import Final
 
-import numpy as np
-
 from emfall.errors import FrameDecodeError
 from emfall.io.ti import wire
 from emfall.io.ti.batch import Item, batch_points, batch_tracks, track_ids
 from emfall.io.ti.decode import (
+    NO_POINTS,
     BytesLike,
     Layout,
     build_sdk_frame,
-    check_sdk_tlvs,
-    content_length,
     detect_layout,
-    parse_sdk_frame,
+    sdk_point_count,
 )
 from emfall.io.ti.legacy import decode_legacy_frame
-from emfall.types import RadarFrame, empty_points
+from emfall.io.ti.validate import content_length, scan_sdk_frame
+from emfall.types import RadarFrame
 
 __all__ = ["FrameStream"]
 
@@ -286,15 +284,6 @@ class FrameStream:
         self.bytes_dropped += 1
         self.last_error = error
 
-    def _period_steps(self, frame_number: int) -> int:
-        """Frame-number steps since the first frame (committed once the frame decoded)."""
-        last = self._last_frame_number
-        if last is None:
-            return 0
-        step = (frame_number - last) & 0xFFFFFFFF
-        # A radar restart or a wild jump advances one period: time never goes back.
-        return self._steps + (step if 1 <= step <= 10_000 else 1)
-
     def _validate(self, data: bytes) -> Item:
         """Check one complete candidate frame; nothing is committed yet."""
         if self._layout == "auto":
@@ -308,7 +297,14 @@ class FrameStream:
             cached = None
             layout = self._layout
         frame_number = _U32.unpack_from(data, 20)[0]
-        steps = self._period_steps(frame_number)
+        # Frame-number steps since the first frame (committed once the frame decoded).
+        last = self._last_frame_number
+        if last is None:
+            steps = 0
+        else:
+            step = (frame_number - last) & 0xFFFFFFFF
+            # A radar restart or a wild jump advances one period: time never goes back.
+            steps = self._steps + (step if 1 <= step <= 10_000 else 1)
         if self._clock is not None:
             t = self._clock()
         elif self._frame_period_s is not None:
@@ -327,8 +323,9 @@ class FrameStream:
                     raise
                 item.layout = "sdk"  # a 1-in-65536 checksum collision on an SDK 3.x frame
         try:
-            header, tlvs = parse_sdk_frame(data, xwr14xx=item.layout == "xwr14xx")
-            item.found = check_sdk_tlvs(header, tlvs)
+            item.header, item.types, item.found = scan_sdk_frame(
+                data, xwr14xx=item.layout == "xwr14xx"
+            )
         except FrameDecodeError:
             if cached is None or detect_layout(data) != "legacy":
                 raise
@@ -337,9 +334,6 @@ class FrameStream:
             item.frame = decode_legacy_frame(
                 data, timestamp_s=item.timestamp_s, frame_period_s=self._frame_period_s
             )
-            return item
-        item.header = header
-        item.tlvs = tlvs
         return item
 
     def _commit(self, item: Item) -> None:
@@ -349,44 +343,41 @@ class FrameStream:
 
     def _build(self, items: list[Item]) -> list[tuple[RadarFrame, str, bool]]:
         """Decode a feed's frames together: one vectorised pass over all their points."""
-        sdk = [item for item in items if item.frame is None]
-        points = batch_points(sdk)
-        for item, pts in zip(sdk, points, strict=True):
-            item.points = pts
-        tracks = batch_tracks(sdk)
-        # TLV 1011 of frame k labels frame k-1: apply within the batch before building.
+        # TLV 1011 of frame k labels frame k-1: attach within the batch before decoding.
         labelled = [False] * len(items)
-        for k in range(1, len(items)):
-            prev, nxt = items[k - 1], items[k]
-            if prev.frame is not None or nxt.frame is not None or not self._attach:
-                continue
-            labelled[k] = True
-            index = nxt.found.get(wire.TLV_TARGET_INDEX)
-            if index is None:
-                continue
-            prev_points = prev.points
-            n_prev = 0 if prev_points is None else prev_points.shape[0]
-            consecutive = ((nxt.frame_number - prev.frame_number) & 0xFFFFFFFF) == 1
-            if not consecutive or index[1] != n_prev:
-                self.index_mismatches += 1
-                continue
-            if prev_points is not None and n_prev:
-                raw = np.frombuffer(nxt.data, np.uint8, index[1], index[0])
-                prev_points["track_id"] = track_ids(raw)
+        if self._attach:
+            for k in range(1, len(items)):
+                prev, nxt = items[k - 1], items[k]
+                if prev.frame is not None or nxt.frame is not None:
+                    continue
+                labelled[k] = True
+                index = nxt.found.get(wire.TLV_TARGET_INDEX)
+                if index is None:
+                    continue
+                n_prev = sdk_point_count(prev.header, prev.found)
+                consecutive = ((nxt.frame_number - prev.frame_number) & 0xFFFFFFFF) == 1
+                if not consecutive or index[1] != n_prev:
+                    self.index_mismatches += 1
+                elif n_prev:
+                    prev.labels = nxt.data[index[0] : index[0] + n_prev]
+        sdk = [item for item in items if item.frame is None]
+        points = iter(batch_points(sdk))
+        tracks = iter(batch_tracks(sdk))
         out = []
-        sdk_tracks = iter(tracks)
+        period = self._frame_period_s
         for item, done in zip(items, labelled, strict=True):
             frame = item.frame
             if frame is None:
+                pts = next(points)
                 frame = build_sdk_frame(
                     item.data,
                     item.header,
-                    item.tlvs,
+                    item.types,
                     item.found,
                     item.timestamp_s,
-                    self._frame_period_s,
-                    empty_points() if item.points is None else item.points,
-                    next(sdk_tracks),
+                    period,
+                    NO_POINTS if pts is None else pts,
+                    next(tracks),
                 )
             self.tlvs_skipped += frame.unknown_tlvs
             out.append((frame, item.layout, done))
