@@ -7,15 +7,27 @@ in one vectorised pass, and each frame gets a slice of the shared result.
 
 from __future__ import annotations
 
+from typing import Final
+
 import numpy as np
 from numpy.typing import NDArray
 
 from emfall.io.ti import wire
-from emfall.io.ti.decode import Found, compressed_points, frozen, oob_points, tracks_from_wire
-from emfall.io.ti.validate import Header
+from emfall.io.ti.decode import (
+    NO_POINTS,
+    build_sdk_frame,
+    compressed_points,
+    frozen,
+    oob_points,
+    sdk_point_count,
+    tracks_from_wire,
+)
+from emfall.io.ti.validate import Found, Header
 from emfall.types import RadarFrame
 
-__all__ = ["Item", "batch_points", "batch_tracks", "track_ids"]
+__all__ = ["Item", "attach_labels", "batch_points", "batch_tracks", "build_frames", "track_ids"]
+
+_T_INDEX: Final = wire.TLV_TARGET_INDEX
 
 
 def track_ids(index: NDArray[np.uint8]) -> NDArray[np.int16]:
@@ -42,19 +54,79 @@ class Item:
     )
 
     def __init__(
-        self, data: bytes, layout: str, frame_number: int, steps: int, timestamp_s: float
+        self,
+        data: bytes,
+        layout: str,
+        frame_number: int,
+        steps: int,
+        timestamp_s: float,
+        header: Header,
+        types: tuple[int, ...],
+        found: Found,
     ) -> None:
         self.data = data
         self.layout = layout
         self.frame_number = frame_number
         self.steps = steps
         self.timestamp_s = timestamp_s
+        self.header = header
+        self.types = types
+        self.found = found
         self.frame: RadarFrame | None = None  # legacy frames are decoded at once
-        self.header: Header = (0,) * 8
-        self.types: tuple[int, ...] = ()
-        self.found: Found = {}
         #: TLV 1011 bytes of the NEXT frame, one per point of this frame (or ``None``).
         self.labels: bytes | None = None
+
+
+def attach_labels(items: list[Item]) -> tuple[list[bool], int]:
+    """Hand each SDK frame's TLV 1011 to the frame before it (``Item.labels``).
+
+    Returns, per item, whether its TLV 1011 was dealt with inside this batch (so the frame
+    before it must not be labelled again on release), and the number of label sets that did
+    not fit: frames not consecutive, or label count != the previous frame's point count.
+    """
+    labelled = [False] * len(items)
+    mismatches = 0
+    for k in range(1, len(items)):
+        prev, nxt = items[k - 1], items[k]
+        if prev.frame is not None or nxt.frame is not None:
+            continue
+        labelled[k] = True
+        index = nxt.found.get(_T_INDEX)
+        if index is None:
+            continue
+        n_prev = sdk_point_count(prev.header, prev.found)
+        consecutive = ((nxt.frame_number - prev.frame_number) & 0xFFFFFFFF) == 1
+        if not consecutive or index[1] != n_prev:
+            mismatches += 1
+        elif n_prev:
+            prev.labels = nxt.data[index[0] : index[0] + n_prev]
+    return labelled, mismatches
+
+
+def build_frames(items: list[Item], frame_period_s: float | None) -> tuple[list[RadarFrame], int]:
+    """The batch's ``RadarFrame`` values in order, and their skipped TLV count."""
+    sdk = [item for item in items if item.frame is None]
+    points = iter(batch_points(sdk))
+    tracks = iter(batch_tracks(sdk))
+    frames = []
+    skipped = 0
+    for item in items:
+        frame = item.frame
+        if frame is None:
+            pts = next(points)
+            frame = build_sdk_frame(
+                item.data,
+                item.header,
+                item.types,
+                item.found,
+                item.timestamp_s,
+                frame_period_s,
+                NO_POINTS if pts is None else pts,
+                next(tracks),
+            )
+        skipped += frame.unknown_tlvs
+        frames.append(frame)
+    return frames, skipped
 
 
 def _label(points: NDArray[np.void], labels: list[bytes | None], counts: list[int]) -> None:

@@ -32,11 +32,13 @@ from numpy.typing import NDArray
 from emfall.errors import FrameDecodeError
 from emfall.io.ti import wire
 from emfall.io.ti.validate import (
+    BytesLike,
     Found,
     Header,
     check_magic,
     check_sdk_tlvs,
     content_length,
+    detect_layout,
     parse_sdk_frame,
     scan_sdk_frame,
 )
@@ -69,35 +71,18 @@ __all__ = [
     "scan_sdk_frame",
 ]
 
-#: What the decoder accepts as a frame buffer.
-BytesLike = bytes | bytearray | memoryview
 
 Layout = Literal["auto", "sdk", "xwr14xx", "legacy"]
 _LAYOUTS: Final = ("auto", "sdk", "xwr14xx", "legacy")
 
 _U32: Final = struct.Struct("<I")
 
+#: One ``POINT_DTYPE`` row with NaN noise and track_id -1 (TLV 1020 carries no noise).
+_UNLABELLED_POINT: Final = np.zeros(1, POINT_DTYPE)
+_UNLABELLED_POINT["noise"] = np.nan
+_UNLABELLED_POINT["track_id"] = -1
+
 _TRACK_FIELDS: Final = TRACK_DTYPE.names or ()
-
-
-def detect_layout(buf: BytesLike) -> Literal["sdk", "xwr14xx", "legacy"]:
-    """Guess the header layout of a frame that starts with the magic word.
-
-    Parameters
-    ----------
-    buf
-        At least the first 48 bytes of the frame (fewer bytes give ``"sdk"`` or
-        ``"xwr14xx"``).
-    """
-    mv = memoryview(buf)
-    if len(mv) >= 20 and _U32.unpack_from(mv, 16)[0] == wire.PLATFORM_IWR1443:
-        return "xwr14xx"
-    if len(mv) >= wire.LEGACY_HEADER_SIZE:
-        from emfall.io.ti.legacy import legacy_checksum_ok
-
-        if legacy_checksum_ok(mv[: wire.LEGACY_HEADER_SIZE]):
-            return "legacy"
-    return "sdk"
 
 
 def decode_frame(
@@ -188,15 +173,14 @@ def compressed_points(data: bytes, off: int, n: int) -> NDArray[np.void]:
     az = c["azimuth"] * units[1]
     r = c["range"] * units[3]
     rc = r * np.cos(el)
-    pts = np.empty(n, POINT_DTYPE)
-    pts["x"] = rc * np.sin(az)
-    pts["y"] = rc * np.cos(az)
-    pts["z"] = r * np.sin(el)
-    pts["doppler"] = c["doppler"] * units[2]
+    pts = np.repeat(_UNLABELLED_POINT, n)  # noise NaN, track_id -1
+    # float32 throughout, written straight into the (strided) fields
+    np.multiply(rc, np.sin(az), out=pts["x"])
+    np.multiply(rc, np.cos(az), out=pts["y"])
+    np.multiply(r, np.sin(el), out=pts["z"])
+    np.multiply(c["doppler"], units[2], out=pts["doppler"])
     with np.errstate(divide="ignore"):
-        pts["snr"] = 10.0 * np.log10(c["snr"] * units[4])
-    pts["noise"] = np.nan
-    pts["track_id"] = -1
+        np.multiply(10.0, np.log10(c["snr"] * units[4]), out=pts["snr"])
     return pts
 
 
@@ -233,6 +217,27 @@ _DECODED_TLVS: Final = frozenset(
         wire.TLV_PRESENCE,
     }
 )
+_T_TARGETS: Final = wire.TLV_TARGET_LIST
+_T_HEIGHT: Final = wire.TLV_TARGET_HEIGHT
+_T_INDEX: Final = wire.TLV_TARGET_INDEX
+_T_PRESENCE: Final = wire.TLV_PRESENCE
+_TARGET_SIZE: Final = wire.TARGET_DTYPE.itemsize
+_HEIGHT_SIZE: Final = HEIGHT_DTYPE.itemsize
+#: TLVs decoded only when present: range / noise profile, stats, temperature.
+_EXTRA_TLVS: Final = frozenset(
+    {wire.TLV_RANGE_PROFILE, wire.TLV_NOISE_PROFILE, wire.TLV_STATS, wire.TLV_TEMPERATURE}
+)
+#: TLV-type tuple -> (skipped TLV count, any extra TLV); few distinct tuples per stream.
+_PLANS: dict[tuple[int, ...], tuple[int, bool]] = {}
+
+
+def _plan(types: tuple[int, ...]) -> tuple[int, bool]:
+    plan = (len(set(types) - _DECODED_TLVS), not _EXTRA_TLVS.isdisjoint(types))
+    if len(_PLANS) < 256:  # garbage that validates must not grow it without bound
+        _PLANS[types] = plan
+    return plan
+
+
 #: Shared read-only empty arrays for frames without the TLV.
 NO_POINTS: Final = empty_points()
 NO_TRACKS: Final = empty_tracks()
@@ -292,36 +297,41 @@ def build_sdk_frame(
     if points is None:
         points = _points(data, num_obj, found)
     if tracks is None:
-        span = get(wire.TLV_TARGET_LIST)
+        span = get(_T_TARGETS)
         tracks = (
             NO_TRACKS
             if span is None
-            else frozen(tracks_from_wire(data, span[0], span[1] // wire.TARGET_DTYPE.itemsize))
+            else frozen(tracks_from_wire(data, span[0], span[1] // _TARGET_SIZE))
         )
-    span = get(wire.TLV_TARGET_HEIGHT)
+    span = get(_T_HEIGHT)
     heights = (
         NO_HEIGHTS
         if span is None
-        else payload_view(data, HEIGHT_DTYPE, span[1] // HEIGHT_DTYPE.itemsize, span[0])
+        # packed structured dtypes need no alignment: always a view
+        else np.frombuffer(data, HEIGHT_DTYPE, span[1] // _HEIGHT_SIZE, span[0])
     )
-    span = get(wire.TLV_TARGET_INDEX)
-    target_index = None if span is None else payload_view(data, "u1", span[1], span[0])
-    span = get(wire.TLV_PRESENCE)
+    span = get(_T_INDEX)
+    target_index = None if span is None else np.frombuffer(data, np.uint8, span[1], span[0])
+    span = get(_T_PRESENCE)
     presence = None if span is None else _U32.unpack_from(data, span[0])[0]
-    unknown = 0 if _DECODED_TLVS.issuperset(types) else len(found.keys() - _DECODED_TLVS)
+    plan = _PLANS.get(types)
+    if plan is None:
+        plan = _plan(types)
+    unknown, extras = plan
     range_profile = noise_profile = stats = temperature = None
-    span = get(wire.TLV_RANGE_PROFILE)
-    if span is not None:
-        range_profile = payload_view(data, "<u2", span[1] // 2, span[0])
-    span = get(wire.TLV_NOISE_PROFILE)
-    if span is not None:
-        noise_profile = payload_view(data, "<u2", span[1] // 2, span[0])
-    span = get(wire.TLV_STATS)
-    if span is not None:
-        stats = payload_view(data, wire.STATS_DTYPE, 1, span[0])
-    span = get(wire.TLV_TEMPERATURE)
-    if span is not None:
-        temperature = payload_view(data, wire.TEMPERATURE_WIRE_DTYPE, 1, span[0])
+    if extras:
+        span = get(wire.TLV_RANGE_PROFILE)
+        if span is not None:
+            range_profile = payload_view(data, "<u2", span[1] // 2, span[0])
+        span = get(wire.TLV_NOISE_PROFILE)
+        if span is not None:
+            noise_profile = payload_view(data, "<u2", span[1] // 2, span[0])
+        span = get(wire.TLV_STATS)
+        if span is not None:
+            stats = payload_view(data, wire.STATS_DTYPE, 1, span[0])
+        span = get(wire.TLV_TEMPERATURE)
+        if span is not None:
+            temperature = payload_view(data, wire.TEMPERATURE_WIRE_DTYPE, 1, span[0])
     return _trusted_radar_frame(
         frame_number,
         timestamp_s,

@@ -43,25 +43,41 @@ from typing import Final
 
 from emfall.errors import FrameDecodeError
 from emfall.io.ti import wire
-from emfall.io.ti.batch import Item, batch_points, batch_tracks, track_ids
-from emfall.io.ti.decode import (
-    NO_POINTS,
-    BytesLike,
-    Layout,
-    build_sdk_frame,
-    detect_layout,
-    sdk_point_count,
-)
+from emfall.io.ti.batch import Item, attach_labels, build_frames, track_ids
+from emfall.io.ti.decode import BytesLike, Layout
 from emfall.io.ti.legacy import decode_legacy_frame
-from emfall.io.ti.validate import content_length, scan_sdk_frame
+from emfall.io.ti.validate import check_partial, content_length, detect_layout, scan_sdk_frame
 from emfall.types import RadarFrame
 
 __all__ = ["FrameStream"]
 
 _U32: Final = struct.Struct("<I")
-_TLV: Final = struct.Struct("<II")
+_VERSION_PLATFORM_FRAME: Final = struct.Struct("<I4xII")  # at byte 8
 _MIN_FRAME_BYTES: Final[int] = wire.HEADER_XWR14XX_SIZE
+_MAGIC: Final = wire.MAGIC
+_NO_HEADER: Final = (0, 0, 0, 0, 0, 0, 0, 0)
+_MAGIC_LEN: Final = len(wire.MAGIC)
 _OOB_TLVS: Final = frozenset({wire.TLV_DETECTED_POINTS, wire.TLV_SIDE_INFO})
+
+
+_TRACKING: Final = 1
+_OOB: Final = 2
+_NEITHER: Final = 3
+#: TLV-type tuple -> which demo it shows (few distinct tuples per stream; capped).
+_STREAM_KIND: dict[tuple[int, ...], int] = {}
+
+
+def _stream_kind(types: tuple[int, ...]) -> int:
+    """``_TRACKING`` for people-tracking TLVs, else ``_OOB`` for TLV 1 / 7, else ``_NEITHER``."""
+    if not wire.TRACKING_TLVS.isdisjoint(types):
+        kind = _TRACKING
+    elif not _OOB_TLVS.isdisjoint(types):
+        kind = _OOB
+    else:
+        kind = _NEITHER
+    if len(_STREAM_KIND) < 256:
+        _STREAM_KIND[types] = kind
+    return kind
 
 
 def _magic_prefix_at_tail(buf: bytearray, lo: int, hi: int, n: int) -> bool:
@@ -127,7 +143,7 @@ class FrameStream:
         self._max = max_frame_bytes
         self._attach = attach_target_index
         self._buf = bytearray()
-        self._layouts: dict[bytes, str] = {}
+        self._layouts: dict[int, str] = {}  # (version << 32 | platform) -> layout
         self._held: RadarFrame | None = None
         self._tracking = False
         self._start_s = start_s
@@ -154,27 +170,38 @@ class FrameStream:
         """Add bytes; return the frames they complete, in stream order. Never raises on data."""
         buf = self._buf
         buf += chunk
-        out: list[RadarFrame] = []
         items: list[Item] = []
+        # ``view`` is released before ``buf`` is resized (an exported buffer cannot be).
+        with memoryview(buf) as view:
+            pos = self._find_frames(buf, view, items)
+        del buf[:pos]
+        out: list[RadarFrame] = []
+        if items:
+            self._build(items, out)
+        return out
+
+    def _find_frames(self, buf: bytearray, view: memoryview, items: list[Item]) -> int:
+        """Validate the complete frames in ``buf`` into ``items``; return where to cut."""
         n = len(buf)
         pos = 0
-        magic = wire.MAGIC
+        dropped = 0
+        max_bytes = self._max
         while True:
-            start = buf.find(magic, pos)
+            start = buf.find(_MAGIC, pos)
             if start < 0:
-                keep = min(len(magic) - 1, n - pos)
-                self.bytes_dropped += n - pos - keep
+                keep = min(_MAGIC_LEN - 1, n - pos)
+                dropped += n - pos - keep
                 pos = n - keep
                 break
-            self.bytes_dropped += start - pos
+            dropped += start - pos
             pos = start
             if n - start < 16:
                 break
             total = _U32.unpack_from(buf, start + 12)[0]
-            if total < _MIN_FRAME_BYTES or total > self._max:
+            if total < _MIN_FRAME_BYTES or total > max_bytes:
                 self._reject(
                     FrameDecodeError(
-                        f"totalPacketLen {total} outside {_MIN_FRAME_BYTES}..{self._max}", 12
+                        f"totalPacketLen {total} outside {_MIN_FRAME_BYTES}..{max_bytes}", 12
                     )
                 )
                 pos = start + 1
@@ -182,7 +209,7 @@ class FrameStream:
             end = start + total
             # Another magic word inside this frame's extent means the frame was cut short
             # and the next one starts there (a magic word inside real data has odds 2^-64).
-            inner = buf.find(magic, start + 1, min(n, end + len(magic) - 1))
+            inner = buf.find(_MAGIC, start + 1, min(n, end + _MAGIC_LEN - 1))
             if not 0 <= inner < end:
                 inner = -1
             if n < end:
@@ -196,7 +223,7 @@ class FrameStream:
                         pos = start + 1
                         continue
                     break  # maybe only padding is missing: decide when complete
-                early = self._check_partial(buf, start, n, total)
+                early = check_partial(buf, start, n, total, self._layout)
                 if early is None:
                     break
                 self._reject(early)
@@ -204,11 +231,11 @@ class FrameStream:
                 continue
             if (
                 inner < 0
-                and n < end + len(magic) - 1
-                and _magic_prefix_at_tail(buf, max(start + 1, n - len(magic) + 1), end, n)
+                and n < end + _MAGIC_LEN - 1
+                and _magic_prefix_at_tail(buf, max(start + 1, n - _MAGIC_LEN + 1), end, n)
             ):
                 break  # a magic word may be starting inside the frame: wait for more bytes
-            data = bytes(buf[start:end])
+            data = view[start:end].tobytes()
             try:
                 item = self._validate(data)
                 if inner >= 0 and content_length(data, item.layout) > inner - start:
@@ -217,14 +244,14 @@ class FrameStream:
                 self._reject(error)
                 pos = start + 1
                 continue
-            self._commit(item)
+            self._steps = item.steps
+            self._last_frame_number = item.frame_number
             items.append(item)
             # Cut short in its padding only: the frame is whole; resume at the next one.
             pos = end if inner < 0 else inner
-        del buf[:pos]
-        for frame, layout, labelled in self._build(items):
-            self._release(frame, layout, out, labelled)
-        return out
+        self.bytes_dropped += dropped
+        self.frames_decoded += len(items)
+        return pos
 
     def flush(self) -> list[RadarFrame]:
         """Release the frame held back for TLV 1011 (call at the end of a stream).
@@ -236,49 +263,6 @@ class FrameStream:
 
     # -- internals -------------------------------------------------------------------------
 
-    def _check_partial(
-        self, buf: bytearray, start: int, n: int, total: int
-    ) -> FrameDecodeError | None:
-        """Validate the part of an incomplete frame that has arrived.
-
-        Rejecting a fake header early (garbage that happens to hold the magic word) means the
-        real frame behind it comes out as soon as it is complete, instead of after
-        ``totalPacketLen`` bytes of waiting.
-        """
-        if n - start < wire.LEGACY_HEADER_SIZE:
-            return None
-        head = bytes(buf[start : start + wire.LEGACY_HEADER_SIZE])
-        layout = detect_layout(head) if self._layout == "auto" else self._layout
-        if layout == "legacy":
-            num_tlvs = struct.unpack_from("<H", head, 44)[0]
-            header_size = wire.LEGACY_HEADER_SIZE
-            includes_header = True
-        else:
-            if total % wire.PACKET_ALIGN:
-                return FrameDecodeError(
-                    f"totalPacketLen {total} is not a multiple of {wire.PACKET_ALIGN}", 12
-                )
-            num_tlvs = _U32.unpack_from(head, 32)[0]
-            header_size = wire.HEADER_XWR14XX_SIZE if layout == "xwr14xx" else wire.HEADER_SIZE
-            includes_header = False
-        if header_size + wire.TLV_HEADER_SIZE * num_tlvs > total:
-            return FrameDecodeError(
-                f"{num_tlvs} TLV headers do not fit in totalPacketLen {total}", 32
-            )
-        pos = start + header_size
-        end = start + total
-        for _ in range(num_tlvs):
-            if pos + wire.TLV_HEADER_SIZE > n:
-                return None
-            tlv_type, length = _TLV.unpack_from(buf, pos)
-            size = length if includes_header else wire.TLV_HEADER_SIZE + length
-            if size < wire.TLV_HEADER_SIZE or pos + size > end:
-                return FrameDecodeError(
-                    f"TLV {tlv_type} declares {length} bytes past the frame end", pos - start + 8
-                )
-            pos += size
-        return None
-
     def _reject(self, error: FrameDecodeError) -> None:
         self.frames_bad += 1
         self.bytes_dropped += 1
@@ -286,17 +270,22 @@ class FrameStream:
 
     def _validate(self, data: bytes) -> Item:
         """Check one complete candidate frame; nothing is committed yet."""
+        cached: str | None = None
+        layout: str
         if self._layout == "auto":
             # Frames from one firmware share version and platform: detect once per pair.
-            key = data[8:12] + data[16:20]
+            version, platform, frame_number = _VERSION_PLATFORM_FRAME.unpack_from(data, 8)
+            key = version << 32 | platform
             cached = self._layouts.get(key)
-            layout = cached or detect_layout(data)
-            if cached is None and layout != "legacy" and len(self._layouts) < 16:
-                self._layouts[key] = layout
+            if cached is None:
+                layout = detect_layout(data)
+                if layout != "legacy" and len(self._layouts) < 16:
+                    self._layouts[key] = layout
+            else:
+                layout = cached
         else:
-            cached = None
             layout = self._layout
-        frame_number = _U32.unpack_from(data, 20)[0]
+            frame_number = _U32.unpack_from(data, 20)[0]
         # Frame-number steps since the first frame (committed once the frame decoded).
         last = self._last_frame_number
         if last is None:
@@ -311,88 +300,54 @@ class FrameStream:
             t = self._start_s + self._frame_period_s * steps
         else:
             t = time.monotonic()
-        item = Item(data, layout, frame_number, steps, t)
         if layout == "legacy":
             try:
-                item.frame = decode_legacy_frame(
-                    data, timestamp_s=t, frame_period_s=self._frame_period_s
-                )
-                return item
+                return self._legacy_item(data, frame_number, steps, t)
             except FrameDecodeError:
                 if self._layout != "auto":
                     raise
-                item.layout = "sdk"  # a 1-in-65536 checksum collision on an SDK 3.x frame
+                layout = "sdk"  # a 1-in-65536 checksum collision on an SDK 3.x frame
         try:
-            item.header, item.types, item.found = scan_sdk_frame(
-                data, xwr14xx=item.layout == "xwr14xx"
-            )
+            header, types, found = scan_sdk_frame(data, xwr14xx=layout == "xwr14xx")
         except FrameDecodeError:
             if cached is None or detect_layout(data) != "legacy":
                 raise
             # a legacy frame sharing version and platform with the SDK frames seen before
-            item.layout = "legacy"
-            item.frame = decode_legacy_frame(
-                data, timestamp_s=item.timestamp_s, frame_period_s=self._frame_period_s
-            )
+            return self._legacy_item(data, frame_number, steps, t)
+        return Item(data, layout, frame_number, steps, t, header, types, found)
+
+    def _legacy_item(self, data: bytes, frame_number: int, steps: int, t: float) -> Item:
+        item = Item(data, "legacy", frame_number, steps, t, _NO_HEADER, (), {})
+        item.frame = decode_legacy_frame(data, timestamp_s=t, frame_period_s=self._frame_period_s)
         return item
 
-    def _commit(self, item: Item) -> None:
-        self._steps = item.steps
-        self._last_frame_number = item.frame_number
-        self.frames_decoded += 1
-
-    def _build(self, items: list[Item]) -> list[tuple[RadarFrame, str, bool]]:
-        """Decode a feed's frames together: one vectorised pass over all their points."""
-        # TLV 1011 of frame k labels frame k-1: attach within the batch before decoding.
-        labelled = [False] * len(items)
+    def _build(self, items: list[Item], out: list[RadarFrame]) -> None:
+        """Decode a feed's frames together (one vectorised pass over all their points) and
+        release them into ``out``."""
         if self._attach:
-            for k in range(1, len(items)):
-                prev, nxt = items[k - 1], items[k]
-                if prev.frame is not None or nxt.frame is not None:
-                    continue
-                labelled[k] = True
-                index = nxt.found.get(wire.TLV_TARGET_INDEX)
-                if index is None:
-                    continue
-                n_prev = sdk_point_count(prev.header, prev.found)
-                consecutive = ((nxt.frame_number - prev.frame_number) & 0xFFFFFFFF) == 1
-                if not consecutive or index[1] != n_prev:
-                    self.index_mismatches += 1
-                elif n_prev:
-                    prev.labels = nxt.data[index[0] : index[0] + n_prev]
-        sdk = [item for item in items if item.frame is None]
-        points = iter(batch_points(sdk))
-        tracks = iter(batch_tracks(sdk))
-        out = []
-        period = self._frame_period_s
-        for item, done in zip(items, labelled, strict=True):
-            frame = item.frame
-            if frame is None:
-                pts = next(points)
-                frame = build_sdk_frame(
-                    item.data,
-                    item.header,
-                    item.types,
-                    item.found,
-                    item.timestamp_s,
-                    period,
-                    NO_POINTS if pts is None else pts,
-                    next(tracks),
-                )
-            self.tlvs_skipped += frame.unknown_tlvs
-            out.append((frame, item.layout, done))
-        return out
+            labelled, mismatches = attach_labels(items)
+            self.index_mismatches += mismatches
+        else:
+            labelled = [False] * len(items)
+        frames, skipped = build_frames(items, self._frame_period_s)
+        self.tlvs_skipped += skipped
+        release = self._release
+        for frame, item, done in zip(frames, items, labelled, strict=True):
+            release(frame, item.layout == "legacy", out, done)
 
     def _release(
-        self, frame: RadarFrame, layout: str, out: list[RadarFrame], labelled: bool
+        self, frame: RadarFrame, legacy: bool, out: list[RadarFrame], labelled: bool
     ) -> None:
         if not self._attach:
             out.append(frame)
             return
         types = frame.tlv_types
-        if layout == "legacy" or not wire.TRACKING_TLVS.isdisjoint(types):
+        kind = _STREAM_KIND.get(types)
+        if kind is None:
+            kind = _stream_kind(types)
+        if legacy or kind == _TRACKING:
             self._tracking = True
-        elif not _OOB_TLVS.isdisjoint(types):
+        elif kind == _OOB:
             self._tracking = False
         held = self._held
         if not self._tracking:

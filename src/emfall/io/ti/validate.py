@@ -11,21 +11,27 @@ offset and which inconsistency is reported first — is always theirs.
 from __future__ import annotations
 
 import struct
-from typing import Final
+from typing import Final, Literal
 
 from emfall.errors import FrameDecodeError
 from emfall.io.ti import wire
 from emfall.types import HEIGHT_DTYPE
 
 __all__ = [
+    "BytesLike",
     "Found",
     "Header",
     "Tlvs",
+    "check_partial",
     "check_sdk_tlvs",
     "content_length",
+    "detect_layout",
     "parse_sdk_frame",
     "scan_sdk_frame",
 ]
+
+#: What the decoder accepts as a frame buffer.
+BytesLike = bytes | bytearray | memoryview
 
 _HEADER: Final = struct.Struct("<8s8I")
 _HEADER14: Final = struct.Struct("<8s7I")
@@ -60,6 +66,68 @@ _SIZE_RULES: Final[dict[int, tuple[int, int]]] = {
     **{t: (size, _FIXED_STEP) for t, size in _FIXED_SIZES.items()},
     **{t: (0, size) for t, size in _ROW_SIZES.items()},
 }
+
+
+def detect_layout(buf: BytesLike) -> Literal["sdk", "xwr14xx", "legacy"]:
+    """Guess the header layout of a frame that starts with the magic word.
+
+    Parameters
+    ----------
+    buf
+        At least the first 48 bytes of the frame (fewer bytes give ``"sdk"`` or
+        ``"xwr14xx"``).
+    """
+    mv = memoryview(buf)
+    if len(mv) >= 20 and _U32.unpack_from(mv, 16)[0] == wire.PLATFORM_IWR1443:
+        return "xwr14xx"
+    if len(mv) >= wire.LEGACY_HEADER_SIZE:
+        from emfall.io.ti.legacy import legacy_checksum_ok
+
+        if legacy_checksum_ok(mv[: wire.LEGACY_HEADER_SIZE]):
+            return "legacy"
+    return "sdk"
+
+
+def check_partial(
+    buf: bytearray, start: int, n: int, total: int, layout_setting: str
+) -> FrameDecodeError | None:
+    """Validate the part of an incomplete frame that has arrived.
+
+    ``layout_setting`` is ``FrameStream``'s ``layout``. Rejecting a fake header early
+    (garbage that happens to hold the magic word) means the real frame behind it comes out as
+    soon as it is complete, instead of after ``totalPacketLen`` bytes of waiting.
+    """
+    if n - start < wire.LEGACY_HEADER_SIZE:
+        return None
+    head = bytes(buf[start : start + wire.LEGACY_HEADER_SIZE])
+    layout = detect_layout(head) if layout_setting == "auto" else layout_setting
+    if layout == "legacy":
+        num_tlvs = struct.unpack_from("<H", head, 44)[0]
+        header_size = wire.LEGACY_HEADER_SIZE
+        includes_header = True
+    else:
+        if total % wire.PACKET_ALIGN:
+            return FrameDecodeError(
+                f"totalPacketLen {total} is not a multiple of {wire.PACKET_ALIGN}", 12
+            )
+        num_tlvs = _U32.unpack_from(head, 32)[0]
+        header_size = wire.HEADER_XWR14XX_SIZE if layout == "xwr14xx" else wire.HEADER_SIZE
+        includes_header = False
+    if header_size + wire.TLV_HEADER_SIZE * num_tlvs > total:
+        return FrameDecodeError(f"{num_tlvs} TLV headers do not fit in totalPacketLen {total}", 32)
+    pos = start + header_size
+    end = start + total
+    for _ in range(num_tlvs):
+        if pos + wire.TLV_HEADER_SIZE > n:
+            return None
+        tlv_type, length = _TLV.unpack_from(buf, pos)
+        size = length if includes_header else wire.TLV_HEADER_SIZE + length
+        if size < wire.TLV_HEADER_SIZE or pos + size > end:
+            return FrameDecodeError(
+                f"TLV {tlv_type} declares {length} bytes past the frame end", pos - start + 8
+            )
+        pos += size
+    return None
 
 
 def content_length(data: bytes, layout: str) -> int:
@@ -201,11 +269,11 @@ def scan_sdk_frame(data: bytes, *, xwr14xx: bool = False) -> tuple[Header, tuple
     Accepts exactly the frames the reference checks accept; anything else is handed to them,
     so the ``FrameDecodeError`` raised is theirs.
     """
-    header_size = wire.HEADER_XWR14XX_SIZE if xwr14xx else wire.HEADER_SIZE
+    header_size = _HEADER14_SIZE if xwr14xx else _HEADER_SIZE
     total = len(data)
-    if total >= header_size and data.startswith(wire.MAGIC):
+    if total >= header_size and data.startswith(_MAGIC):
         header = _unpack_header(data, xwr14xx)
-        if header[1] == total and not total % wire.PACKET_ALIGN:
+        if header[1] == total and not total & _ALIGN_MASK:
             found = _scan_tlvs(data, header_size, header[6], total)
             if found is not None and _oob_counts_ok(found, header[5]):
                 return header, tuple(found), found
@@ -214,30 +282,34 @@ def scan_sdk_frame(data: bytes, *, xwr14xx: bool = False) -> tuple[Header, tuple
     return header, tuple(t for t, _, _ in tlvs), found
 
 
+_MAGIC: Final = wire.MAGIC
+_HEADER_SIZE: Final = wire.HEADER_SIZE
+_HEADER14_SIZE: Final = wire.HEADER_XWR14XX_SIZE
+_ALIGN_MASK: Final = wire.PACKET_ALIGN - 1
+
+
 def _scan_tlvs(data: bytes, pos: int, num_tlvs: int, total: int) -> Found | None:
     """The TLV table if it is well formed and every size rule holds, else ``None``."""
-    if pos + wire.TLV_HEADER_SIZE * num_tlvs > total:
+    if pos + 8 * num_tlvs > total:  # 8-byte TLV headers
         return None
     found: Found = {}
     rules = _SIZE_RULES
     unpack = _TLV.unpack_from
-    for _ in range(num_tlvs):
-        # ``data`` is exactly ``total`` bytes: a TLV header past the end raises struct.error.
-        try:
+    try:
+        for _ in range(num_tlvs):
+            # ``data`` is exactly ``total`` bytes: a TLV header past its end raises.
             tlv_type, length = unpack(data, pos)
-        except struct.error:
-            return None
-        pos += wire.TLV_HEADER_SIZE
-        if tlv_type in found:
-            return None
-        found[tlv_type] = (pos, length)
-        pos += length
-        if pos > total:
-            return None
-        rule = rules.get(tlv_type)
-        if rule is not None and (length < rule[0] or (length - rule[0]) % rule[1]):
-            return None
-    if wire.align_up(pos) != total:
+            if tlv_type in found:
+                return None
+            pos += 8
+            found[tlv_type] = (pos, length)
+            pos += length
+            rule = rules.get(tlv_type)
+            if rule is not None and (length < rule[0] or (length - rule[0]) % rule[1]):
+                return None
+    except struct.error:
+        return None
+    if pos > total or (pos + _ALIGN_MASK) & ~_ALIGN_MASK != total:
         return None
     return found
 
