@@ -28,6 +28,7 @@ from emfall.types import RadarFrame
 __all__ = ["Item", "attach_labels", "batch_points", "batch_tracks", "build_frames", "track_ids"]
 
 _T_INDEX: Final = wire.TLV_TARGET_INDEX
+_T_COMPRESSED: Final = wire.TLV_COMPRESSED_POINTS
 
 
 def track_ids(index: NDArray[np.uint8]) -> NDArray[np.int16]:
@@ -139,6 +140,38 @@ def _label(points: NDArray[np.void], labels: list[bytes | None], counts: list[in
     points["track_id"] = track_ids(np.frombuffer(joined, np.uint8))
 
 
+def _batch_compressed(
+    items: list[Item], where: list[int], out: list[NDArray[np.void] | None]
+) -> None:
+    """TLV 1020 points of ``items[k]`` for ``k`` in ``where``: one pass when all frames share
+    the unit header (the firmware writes the same units every frame), else one per frame."""
+    first = items[where[0]]
+    off = first.found[_T_COMPRESSED][0]
+    units = first.data[off : off + 20]
+    parts = [units]
+    counts = []
+    labels = []
+    same_units = True
+    for k in where:
+        item = items[k]
+        data = item.data
+        off, length = item.found[_T_COMPRESSED]
+        same_units = same_units and data.startswith(units, off)
+        parts.append(data[off + 20 : off + length])
+        counts.append((length - 20) // 8)
+        labels.append(item.labels)
+    if same_units:
+        pts = compressed_points(b"".join(parts), 0, sum(counts))
+        _label(pts, labels, counts)
+        split_into(out, where, counts, frozen(pts))
+        return
+    for k, count, raw in zip(where, counts, labels, strict=True):
+        item = items[k]
+        pts = compressed_points(item.data, item.found[_T_COMPRESSED][0], count)
+        _label(pts, [raw], [count])
+        out[k] = frozen(pts)
+
+
 def batch_points(items: list[Item]) -> list[NDArray[np.void] | None]:
     """Points of SDK frames, decoded in one vectorised pass per point format.
 
@@ -157,22 +190,7 @@ def batch_points(items: list[Item]) -> list[NDArray[np.void] | None]:
         elif wire.TLV_COMPRESSED_POINTS in found and found[wire.TLV_COMPRESSED_POINTS][1] > 20:
             compressed.append(k)
     if compressed:
-        spans = [items[k].found[wire.TLV_COMPRESSED_POINTS] for k in compressed]
-        units = {
-            items[k].data[off : off + 20] for k, (off, _) in zip(compressed, spans, strict=True)
-        }
-        groups = [compressed] if len(units) == 1 else [[k] for k in compressed]
-        for group in groups:
-            spans = [items[k].found[wire.TLV_COMPRESSED_POINTS] for k in group]
-            first = spans[0][0]
-            joined = items[group[0]].data[first : first + 20] + b"".join(
-                items[k].data[off + 20 : off + length]
-                for k, (off, length) in zip(group, spans, strict=True)
-            )
-            counts = [(length - 20) // 8 for _, length in spans]
-            pts = compressed_points(joined, 0, sum(counts))
-            _label(pts, [items[k].labels for k in group], counts)
-            split_into(out, group, counts, frozen(pts))
+        _batch_compressed(items, compressed, out)
     if cartesian:
         if all(wire.TLV_SIDE_INFO in items[k].found for k in cartesian):
             groups = [cartesian]

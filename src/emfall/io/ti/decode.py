@@ -48,9 +48,6 @@ from emfall.types import (
     TRACK_DTYPE,
     RadarFrame,
     _trusted_radar_frame,
-    empty_heights,
-    empty_points,
-    empty_tracks,
 )
 
 __all__ = [
@@ -169,17 +166,19 @@ def compressed_points(data: bytes, off: int, n: int) -> NDArray[np.void]:
     """
     units = np.frombuffer(data, "<f4", 5, off)
     c = np.frombuffer(data, wire.COMPRESSED_POINT_DTYPE, n, off + 20)
-    el = c["elevation"] * units[0]
-    az = c["azimuth"] * units[1]
-    r = c["range"] * units[3]
-    rc = r * np.cos(el)
     pts = np.repeat(_UNLABELLED_POINT, n)  # noise NaN, track_id -1
-    # float32 throughout, written straight into the (strided) fields
-    np.multiply(rc, np.sin(az), out=pts["x"])
-    np.multiply(rc, np.cos(az), out=pts["y"])
-    np.multiply(r, np.sin(el), out=pts["z"])
-    np.multiply(c["doppler"], units[2], out=pts["doppler"])
-    with np.errstate(divide="ignore"):
+    # Zero SNR counts give -inf dB; corrupted units (any float32) give inf / NaN. Neither may
+    # warn: with warnings as errors that would make FrameStream raise on bad bytes.
+    with np.errstate(all="ignore"):
+        el = c["elevation"] * units[0]
+        az = c["azimuth"] * units[1]
+        r = c["range"] * units[3]
+        rc = r * np.cos(el)
+        # float32 throughout, written straight into the (strided) fields
+        np.multiply(rc, np.sin(az), out=pts["x"])
+        np.multiply(rc, np.cos(az), out=pts["y"])
+        np.multiply(r, np.sin(el), out=pts["z"])
+        np.multiply(c["doppler"], units[2], out=pts["doppler"])
         np.multiply(10.0, np.log10(c["snr"] * units[4]), out=pts["snr"])
     return pts
 
@@ -238,10 +237,11 @@ def _plan(types: tuple[int, ...]) -> tuple[int, bool]:
     return plan
 
 
-#: Shared read-only empty arrays for frames without the TLV.
-NO_POINTS: Final = empty_points()
-NO_TRACKS: Final = empty_tracks()
-NO_HEIGHTS: Final = empty_heights()
+#: Shared empty arrays for frames without the TLV. Views of an immutable buffer: unlike
+#: ``empty_points()`` their write flag cannot be turned back on, so sharing them is safe.
+NO_POINTS: Final = np.frombuffer(b"", POINT_DTYPE)
+NO_TRACKS: Final = np.frombuffer(b"", TRACK_DTYPE)
+NO_HEIGHTS: Final = np.frombuffer(b"", HEIGHT_DTYPE)
 
 
 def frozen(array: NDArray[Any]) -> NDArray[Any]:

@@ -324,41 +324,36 @@ class FrameStream:
     def _build(self, items: list[Item], out: list[RadarFrame]) -> None:
         """Decode a feed's frames together (one vectorised pass over all their points) and
         release them into ``out``."""
-        if self._attach:
-            labelled, mismatches = attach_labels(items)
-            self.index_mismatches += mismatches
-        else:
-            labelled = [False] * len(items)
+        if not self._attach:
+            frames, skipped = build_frames(items, self._frame_period_s)
+            self.tlvs_skipped += skipped
+            out += frames
+            return
+        labelled, mismatches = attach_labels(items)
+        self.index_mismatches += mismatches
         frames, skipped = build_frames(items, self._frame_period_s)
         self.tlvs_skipped += skipped
-        release = self._release
-        for frame, item, done in zip(frames, items, labelled, strict=True):
-            release(frame, item.layout == "legacy", out, done)
-
-    def _release(
-        self, frame: RadarFrame, legacy: bool, out: list[RadarFrame], labelled: bool
-    ) -> None:
-        if not self._attach:
-            out.append(frame)
-            return
-        types = frame.tlv_types
-        kind = _STREAM_KIND.get(types)
-        if kind is None:
-            kind = _stream_kind(types)
-        if legacy or kind == _TRACKING:
-            self._tracking = True
-        elif kind == _OOB:
-            self._tracking = False
+        # People-tracking frames wait for the next frame's TLV 1011; others go out at once.
         held = self._held
-        if not self._tracking:
+        tracking = self._tracking
+        for frame, item, done in zip(frames, items, labelled, strict=True):
+            types = frame.tlv_types
+            kind = _STREAM_KIND.get(types) or _stream_kind(types)
+            if kind == _TRACKING or item.layout == "legacy":
+                tracking = True
+            elif kind == _OOB:
+                tracking = False
+            if not tracking:
+                if held is not None:
+                    out.append(held)
+                    held = None
+                out.append(frame)
+                continue
             if held is not None:
-                out.append(held)
-                self._held = None
-            out.append(frame)
-            return
-        if held is not None:
-            out.append(held if labelled else self._label(held, frame))
-        self._held = frame
+                out.append(held if done else self._label(held, frame))
+            held = frame
+        self._held = held
+        self._tracking = tracking
 
     def _label(self, prev: RadarFrame, nxt: RadarFrame) -> RadarFrame:
         index = nxt.target_index

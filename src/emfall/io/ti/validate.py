@@ -275,7 +275,10 @@ def scan_sdk_frame(data: bytes, *, xwr14xx: bool = False) -> tuple[Header, tuple
         header = _unpack_header(data, xwr14xx)
         if header[1] == total and not total & _ALIGN_MASK:
             found = _scan_tlvs(data, header_size, header[6], total)
-            if found is not None and _oob_counts_ok(found, header[5]):
+            if found is not None and (
+                (_T_POINTS not in found and _T_SIDE not in found)
+                or _oob_counts_ok(found, header[5])
+            ):
                 return header, tuple(found), found
     header, tlvs = parse_sdk_frame(data, xwr14xx=xwr14xx)
     found = check_sdk_tlvs(header, tlvs)
@@ -286,6 +289,8 @@ _MAGIC: Final = wire.MAGIC
 _HEADER_SIZE: Final = wire.HEADER_SIZE
 _HEADER14_SIZE: Final = wire.HEADER_XWR14XX_SIZE
 _ALIGN_MASK: Final = wire.PACKET_ALIGN - 1
+_T_POINTS: Final = wire.TLV_DETECTED_POINTS
+_T_SIDE: Final = wire.TLV_SIDE_INFO
 
 
 def _scan_tlvs(data: bytes, pos: int, num_tlvs: int, total: int) -> Found | None:
@@ -299,8 +304,6 @@ def _scan_tlvs(data: bytes, pos: int, num_tlvs: int, total: int) -> Found | None
         for _ in range(num_tlvs):
             # ``data`` is exactly ``total`` bytes: a TLV header past its end raises.
             tlv_type, length = unpack(data, pos)
-            if tlv_type in found:
-                return None
             pos += 8
             found[tlv_type] = (pos, length)
             pos += length
@@ -309,7 +312,8 @@ def _scan_tlvs(data: bytes, pos: int, num_tlvs: int, total: int) -> Found | None
                 return None
     except struct.error:
         return None
-    if pos > total or (pos + _ALIGN_MASK) & ~_ALIGN_MASK != total:
+    # a repeated type overwrote its first entry: fewer entries than TLVs
+    if len(found) != num_tlvs or pos > total or (pos + _ALIGN_MASK) & ~_ALIGN_MASK != total:
         return None
     return found
 
