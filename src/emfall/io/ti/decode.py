@@ -18,7 +18,9 @@ Three header layouts are understood (``layout=``):
 Every inconsistency raises :class:`~emfall.errors.FrameDecodeError` with the byte offset in
 the frame. Padding bytes are never inspected (real SDK 3.3 output leaves them non-zero).
 Payloads are read with ``np.frombuffer`` and structured dtypes; there is no per-point Python
-loop. The decoder has no clock: ``timestamp_s`` is whatever the caller passes.
+loop. Small payloads (heights, target index, profiles, stats, temperature) stay read-only
+views into the frame's bytes instead of copies. The decoder has no clock: ``timestamp_s`` is
+whatever the caller passes. Framing checks live in :mod:`emfall.io.ti.validate`.
 """
 
 from __future__ import annotations
@@ -78,6 +80,7 @@ _U32: Final = struct.Struct("<I")
 _UNLABELLED_POINT: Final = np.zeros(1, POINT_DTYPE)
 _UNLABELLED_POINT["noise"] = np.nan
 _UNLABELLED_POINT["track_id"] = -1
+_UNLABELLED_POINT.flags.writeable = False
 
 _TRACK_FIELDS: Final = TRACK_DTYPE.names or ()
 

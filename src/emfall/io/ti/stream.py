@@ -24,10 +24,14 @@ Out-of-box streams (TLV 1 / 7) are released at once. Labels are attached only wh
 are consecutive and the label count equals the point count; otherwise ``index_mismatches``
 is incremented and the points stay unlabelled.
 
-Speed: the frames completed by one ``feed`` call are validated one by one, then their points
-(and TLV 1010 targets) are decoded together in one vectorised pass; each frame's arrays
-are read-only slices of the shared result. Feeding big chunks (file replay) is therefore
-much faster per byte than feeding serial-sized reads.
+Speed: the frames completed by one ``feed`` call are validated one by one (one pass over
+header and TLV table, :func:`~emfall.io.ti.validate.scan_sdk_frame`; the full reference
+checks run only to name the error of a bad frame), then their points (with the TLV 1011
+labels) and TLV 1010 targets are decoded together in one vectorised pass
+(:mod:`emfall.io.ti.batch`); each frame's points and tracks are read-only slices of the shared
+result, its heights, target index and profiles read-only views into its own bytes. Feeding
+big chunks (file replay) is therefore much faster per byte than feeding serial-sized reads
+(``benchmarks/io.py``).
 
 Timestamps: with ``clock`` each frame gets ``clock()`` at the moment its last byte arrived;
 with ``frame_period_s`` (and no clock) frame k gets ``start_s + period × (frame-number steps)``
