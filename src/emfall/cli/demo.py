@@ -28,7 +28,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
     p.add_argument("--scenario", default="S1", metavar="S1..S8", help="scene family (S1)")
-    p.add_argument("--duration", type=float, default=30.0, help="seconds to simulate (30)")
+    p.add_argument("--duration", type=float, default=40.0, help="seconds to simulate (40)")
     p.add_argument("--seed", type=int, default=1, help="random seed (1)")
     add_config_argument(p)
     p.set_defaults(func=run)
