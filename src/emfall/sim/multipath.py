@@ -169,6 +169,21 @@ class MultipathModel:
         )
         p_r = np.asarray(radar_w, dtype=np.float64).reshape(3)
         v_r = np.asarray(radar_velocity_w, dtype=np.float64).reshape(3)
+        # Cheapest bound first: a ghost's path is never shorter than the direct one
+        # (d2 >= d1) and no plane reflects more than the best one, so a source whose
+        # rcs |Γ|max^2 / d1^4 cannot reach the threshold makes no detectable ghost.
+        d0 = src.position_w - p_r
+        d1_sq_all = np.einsum("ij,ij->i", d0, d0)
+        g_max = float(refl.reflectivity.max())
+        strong = src.rcs_m2 * (self._extra_gain * g_max * g_max) >= self._min_rcs_r4 * (
+            d1_sq_all * d1_sq_all
+        )
+        if not strong.any():
+            return GhostSet.empty()
+        if not strong.all():
+            src = src.select(strong)
+            if direct_one_way is not None:
+                direct_one_way = direct_one_way[strong]
         P, V = src.position_w, src.velocity_w
         axis, coord, side = refl.axis, refl.coord_m, refl.side
 

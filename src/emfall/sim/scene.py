@@ -159,7 +159,7 @@ class SceneSimulator:
                 frame_number=k,
                 timestamp_s=t,
                 points=points,
-                presence=int(self.sensor.in_view(T_WS, scat)),
+                presence=int(self.sensor.last_in_view),
                 frame_period_s=dt,
             )
             truth = FrameTruth(

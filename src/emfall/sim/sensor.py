@@ -56,6 +56,8 @@ class RadarSensorSim:
         self.clutter = ClutterField(room, cfg) if clutter else None
         self.false_alarms = FalseAlarmModel(cfg) if false_alarms else None
         self._cos_az_fov = np.cos(np.deg2rad(cfg.azimuth_fov_deg))
+        #: Whether a person or pet was in view in the last simulated frame (TLV 1021).
+        self.last_in_view = False
 
     def in_view(self, T_WS: ArrayLike, actors: Scatterers) -> bool:
         """Whether any person or pet scatterer lies inside the azimuth FOV and range.
@@ -71,9 +73,6 @@ class RadarSensorSim:
         r = np.sqrt(r_xy**2 + p_s[:, 2] ** 2)
         ok = (p_s[:, 1] >= self._cos_az_fov * r_xy) & (r <= self.cfg.max_range_m)
         return bool(ok.any())
-
-    #: Former private name, kept for callers that used it.
-    _in_view = in_view
 
     def frame(
         self,
@@ -122,10 +121,9 @@ class RadarSensorSim:
         everything = Scatterers.concat(parts)
         loss = np.concatenate(losses)
         points, labels = self.model.detect(everything, T, v_s, self.rng, extra_loss_db=loss)
+        self.last_in_view = self.in_view(T, actor_scatterers)
         if self.false_alarms is not None:
-            fa_points, fa_labels = self.false_alarms.sample(
-                self.rng, active=self.in_view(T, actor_scatterers)
-            )
+            fa_points, fa_labels = self.false_alarms.sample(self.rng, active=self.last_in_view)
             points, labels = merge_detections(
                 points, labels, fa_points, fa_labels, self.cfg.max_points
             )
