@@ -165,11 +165,15 @@ class SimRadarConfig:
     #: Elevation bias that grows with range (deg per m), + = reads high.
     elevation_bias_deg_per_m: float = 1.0
     #: SNR (dB) of a 1 m^2 scatterer at 1 m, before fluctuation: calibration knob 1.
-    snr_reference_db: float = 56.0
+    snr_reference_db: float = 56.5
     #: CFAR-like detection threshold on per-point SNR (dB): calibration knob 2.
     detection_threshold_db: float = 5.0
     #: Radial speeds below this many Doppler bins are removed (static clutter removal).
     static_removal_bins: float = 0.75
+    #: Static clutter removal model: "mean" (TI's per-range-bin mean subtraction over the
+    #: chirps: a target delta bins from zero Doppler keeps 1 - sinc^2(delta) of its power) or
+    #: "hard" (radial speeds below static_removal_bins vanish).
+    static_removal: Literal["mean", "hard"] = "mean"
     #: Hard cap on points per frame (firmware).
     max_points: int = 750
     #: Mean false-alarm points per frame in an empty room (calibration.md B).

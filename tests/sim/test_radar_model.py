@@ -91,10 +91,35 @@ def test_snr_falls_40_db_per_decade() -> None:
     assert slope == pytest.approx(-40.0, abs=2.0)
 
 
-def test_static_clutter_removal_drops_slow_targets() -> None:
-    assert detect_one(EXACT, 3.0, 0.0, 0.0, 0.05)[0].size == 0
-    assert detect_one(EXACT, 3.0, 0.0, 0.0, 0.0)[0].size == 0
-    assert detect_one(EXACT, 3.0, 0.0, 0.0, 0.08)[0].size == 1
+def test_hard_static_clutter_removal_drops_slow_targets() -> None:
+    hard = replace(EXACT, static_removal="hard")
+    assert detect_one(hard, 3.0, 0.0, 0.0, 0.05)[0].size == 0
+    assert detect_one(hard, 3.0, 0.0, 0.0, 0.0)[0].size == 0
+    assert detect_one(hard, 3.0, 0.0, 0.0, 0.08)[0].size == 1
+
+
+def _median_snr(cfg: SimRadarConfig, v: float, rcs: float) -> float:
+    model = RadarModel(cfg)
+    sc = point_target(world_of_sensor(3.0, 0, 0), radial_velocity_w(3.0, 0, 0, v), rcs)
+    rng = np.random.default_rng(5)
+    snr = [model.detect(sc, T_WS_FIXED, V_ZERO, rng)[0]["snr"] for _ in range(400)]
+    return float(np.median(np.concatenate(snr)))
+
+
+def test_mean_subtraction_weakens_slow_targets_by_one_minus_sinc_squared() -> None:
+    # A target exactly at zero Doppler vanishes; at delta bins it keeps 1 - sinc^2(delta):
+    # 0.01 m/s is 0.1075 bin -> 3.7 % of its power (-14.3 dB); from one bin on nothing is lost.
+    assert EXACT.static_removal == "mean"
+    assert detect_one(EXACT, 3.0, 0.0, 0.0, 0.0, rcs=1e4)[0].size == 0
+    fast = _median_snr(EXACT, 0.2, 1e3)
+    slow = _median_snr(EXACT, 0.01, 1e3)
+    delta = 0.01 / EXACT.doppler_resolution_mps
+    expected = 10 * np.log10(1 - np.sinc(delta) ** 2)
+    assert slow - fast == pytest.approx(expected, abs=0.5)
+    # What survives is reported in the first Doppler bin, never at zero velocity.
+    pts, _ = detect_one(EXACT, 3.0, 0.0, 0.0, 0.02, rcs=1e4)
+    assert pts.size == 1
+    assert pts["doppler"][0] == pytest.approx(EXACT.doppler_resolution_mps, abs=1e-6)
 
 
 def test_azimuth_fov_drops_and_elevation_clips() -> None:

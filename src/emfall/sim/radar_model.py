@@ -217,7 +217,18 @@ class RadarModel:
         # 5: radial Doppler relative to the moving antenna, wrapped; clutter removal.
         v_s = (scatterers_w.velocity_w[idx] - np.asarray(v_sensor_w, dtype=np.float64)) @ R
         dop = self.wrap_doppler(np.einsum("ij,ij->i", v_s, p_s) / r)
-        live = np.flatnonzero(in_fov & (np.abs(dop) >= self._min_abs_doppler))
+        if cfg.static_removal == "mean":
+            # TI's static clutter removal subtracts each range bin's mean over the chirps of
+            # a frame: what is left of a target moving delta Doppler bins is 1 - sinc^2(delta)
+            # of its power (all of it from one bin on). Slow micro-motion is weakened, not cut.
+            delta = np.abs(dop) / cfg.doppler_resolution_mps
+            residual = np.where(delta < 1.0, 1.0 - np.sinc(delta) ** 2, 1.0)
+            with np.errstate(divide="ignore"):
+                mean_snr = mean_snr + 10.0 * np.log10(residual)
+            moving = residual > 0.0
+        else:
+            moving = np.abs(dop) >= self._min_abs_doppler
+        live = np.flatnonzero(in_fov & moving)
         if live.size == 0:
             return np.zeros(0, POINT_DTYPE), np.zeros(0, LABEL_DTYPE)
         idx, r, az, el, sin_el, mean_snr, dop = (
@@ -297,7 +308,10 @@ class RadarModel:
         az_m = np.clip(az_m, -self._az_fov, self._az_fov)
         el_m = el[chosen] + self._el_bias * r[chosen] + rng.normal(0.0, self._el_noise, m)
         el_m = np.clip(el_m, -self._el_fov, self._el_fov)
-        dop_m = dbin[chosen] * cfg.doppler_resolution_mps
+        db = dbin[chosen]
+        # Bin 0 is emptied by clutter removal: what survives shows in the first bin either side.
+        db = np.where(db == 0, np.where(dop[chosen] >= 0.0, 1, -1), db)
+        dop_m = db * cfg.doppler_resolution_mps
 
         x, y, z = spherical_to_cartesian(r_m, az_m, el_m)
         points = np.zeros(m, dtype=POINT_DTYPE)
