@@ -163,7 +163,7 @@ class SimRadarConfig:
     #: Elevation measurement noise, 1 sigma (deg).
     elevation_noise_deg: float = 8.0
     #: Elevation bias that grows with range (deg per m), + = reads high.
-    elevation_bias_deg_per_m: float = 1.0
+    elevation_bias_deg_per_m: float = 0.5
     #: SNR (dB) of a 1 m^2 scatterer at 1 m, before fluctuation: calibration knob 1.
     snr_reference_db: float = 56.5
     #: CFAR-like detection threshold on per-point SNR (dB): calibration knob 2.

@@ -38,12 +38,15 @@ def posture_checks(
     sc = Script((6.0, 2.5), np.pi, subject=subject, seed=seed)
     sc.walk_to((4.0, 2.0)).stand(hold_s)
     t_stand = (sc.duration_s - hold_s, sc.duration_s)
-    sc.sit_down(chair.usable_centre_xy_m, 0.45, 0.0).sit(hold_s)
+    # Seated facing the radar, as in a recording made to measure a seated person.
+    sc.sit_down(chair.usable_centre_xy_m, 0.45, np.pi).sit(hold_s)
     t_sit = (sc.duration_s - hold_s, sc.duration_s)
+    # A lying person is seen rarely (slow limb movements): hold twice as long for a sample.
+    lie_s = 2.0 * hold_s
     sc.stand_up().walk_to((4.5, 2.5)).lie_down((4.5, 2.5), 0.0, kind="floor").lie(
-        hold_s, still=False
+        lie_s, still=False
     )
-    t_lie = (sc.duration_s - hold_s, sc.duration_s)
+    t_lie = (sc.duration_s - lie_s, sc.duration_s)
     s = frame_series(simulate(config, hall, [Person(0, subject, sc)], sc.duration_s, seed))
     mz = s.mean_z()
     extent = np.array([np.ptp(p["z"]) if len(p) >= 2 else np.nan for p in s.person_pts])
@@ -128,10 +131,10 @@ def descent_checks(
             # visible), do the activity, stay down: like the clips of table E.
             if name == "sit down":
                 seat_xy = chair.usable_centre_xy_m
-                front = seat_xy + np.array([0.85 * subject.dims.thigh_m, 0.0])
-                sc.walk_to(front).turn_to(0.0).stand(4.0)
+                front = seat_xy - np.array([0.85 * subject.dims.thigh_m, 0.0])
+                sc.walk_to(front).turn_to(np.pi).stand(4.0)
                 t_act = sc.duration_s
-                sc.sit_down(seat_xy, 0.45, 0.0).sit(6.0)
+                sc.sit_down(seat_xy, 0.45, np.pi).sit(6.0)
             else:
                 sc.walk_to((3.2 + 0.3 * i, 2.5)).stand(4.0)
                 t_act = sc.duration_s
