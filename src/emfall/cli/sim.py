@@ -12,7 +12,7 @@ from emfall.cli._common import add_config_argument
 EXAMPLE = """examples:
   emfall sim calibrate
   emfall sim calibrate --json > calibration.json
-  emfall sim calibrate --quick --seed 3
+  emfall sim calibrate --quick --seed 3 --plot calibration.png
 """
 
 
@@ -39,6 +39,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
     cal.add_argument("--quick", action="store_true", help="shorter scenes (noisier numbers)")
     cal.add_argument("--json", action="store_true", help="print JSON only")
     cal.add_argument("--out", type=Path, help="also write the JSON report here")
+    cal.add_argument("--plot", type=Path, help="also draw the report as a PNG here")
     add_config_argument(cal)
     cal.set_defaults(func=run_calibrate)
     return p
@@ -53,6 +54,10 @@ def run_calibrate(args: argparse.Namespace) -> int:
     data = report.to_json()
     if args.out is not None:
         args.out.write_text(json.dumps(data, indent=2) + "\n")
+    if args.plot is not None:
+        from emfall.sim.calibration_plot import plot_calibration
+
+        plot_calibration(report, args.plot)
     if args.json:
         print(json.dumps(data, indent=2))
     else:
