@@ -357,3 +357,14 @@ def test_paced_sleeps_by_timestamps_and_speed() -> None:
     assert clock.sleeps == []
     with pytest.raises(ValueError, match="speed must be > 0"):
         list(paced(frames, 0.0))
+
+
+def test_mcap_cut_before_its_first_message_is_one_clear_error(tmp_path: Path) -> None:
+    full = tmp_path / "full.mcap"
+    with McapRecorder(full) as rec:
+        for i in range(20):
+            rec.write_frame(RadarFrame(i, 0.1 * i, points=np.zeros(50, POINT_DTYPE)))
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(full.read_bytes()[:40])
+    with pytest.raises(FileFormatError, match=r"cut\.mcap is not a readable MCAP file: it ends"):
+        list(open_source(cut))

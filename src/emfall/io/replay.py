@@ -519,7 +519,10 @@ def _iter_messages(
                 )
         except (McapError, struct.error, EOFError, ValueError) as exc:
             if seen == 0:
-                raise FileFormatError(f"{path} is not a readable MCAP file: {exc}") from exc
+                reason = str(exc) or type(exc).__name__
+                if isinstance(exc, EOFError | struct.error) or "EndOfFile" in type(exc).__name__:
+                    reason = "it ends before its first complete message (truncated?)"
+                raise FileFormatError(f"{path} is not a readable MCAP file: {reason}") from exc
             if on_truncated is not None:
                 on_truncated()
 
