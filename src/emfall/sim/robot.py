@@ -19,11 +19,13 @@ first when it lies ahead.
 Unitree G1 limits (estimates, stated as such): a walk capped at 1.0 m/s indoors (the maker
 quotes up to 2 m/s), 1.0 m/s² acceleration, 1.5 rad/s yaw rate. Gait bob: ±1–3 cm at
 1.5–2 Hz while walking, zero standing (radar-facts.md §3).
+
+The limits, bob and drift parameters live in ``emfall.sim.platform_params`` and the path in
+``emfall.sim.trajectory``; they are re-exported here.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -32,6 +34,9 @@ from numpy.typing import ArrayLike, NDArray
 from emfall.config import MountConfig
 from emfall.errors import ConfigError
 from emfall.geometry import RadarMount, make_transform, rot_z, se2_transform
+from emfall.sim.platform_params import GaitBob, OdometryDrift, PlatformLimits
+from emfall.sim.trajectory import PathTrajectory
+from emfall.sim.trajectory import wrap_angle as _wrap_angle
 from emfall.types import RobotState
 
 __all__ = ["GaitBob", "OdometryDrift", "PathTrajectory", "Platform", "PlatformLimits"]
@@ -40,186 +45,6 @@ F64 = NDArray[np.float64]
 
 #: Integration sub-step (s).
 SUBSTEP_S = 0.005
-
-
-def _check_nonneg(owner: str, **values: float) -> None:
-    for key, value in values.items():
-        if not value >= 0.0:
-            raise ConfigError(f"{owner}.{key} must be >= 0; got {value}")
-
-
-def _wrap_angle(a: float) -> float:
-    return float((a + np.pi) % (2.0 * np.pi) - np.pi)
-
-
-@dataclass(frozen=True, slots=True)
-class PlatformLimits:
-    """Speed and acceleration limits of the carrying robot (Unitree G1 estimates)."""
-
-    #: Planar speed cap (m/s): a conservative indoor walk (estimate; maker: up to 2 m/s).
-    max_speed_mps: float = 1.0
-    #: Sideways speed cap (m/s).
-    max_lateral_mps: float = 0.4
-    #: Planar acceleration limit (m/s^2).
-    max_accel_mps2: float = 1.0
-    #: Yaw-rate cap (rad/s); also the turn-in-place rate on a path.
-    max_yaw_rate_rps: float = 1.5
-    #: Yaw acceleration limit (rad/s^2).
-    max_yaw_accel_rps2: float = 3.0
-
-    def __post_init__(self) -> None:
-        _check_nonneg(
-            "PlatformLimits",
-            max_speed_mps=self.max_speed_mps,
-            max_lateral_mps=self.max_lateral_mps,
-            max_accel_mps2=self.max_accel_mps2,
-            max_yaw_rate_rps=self.max_yaw_rate_rps,
-            max_yaw_accel_rps2=self.max_yaw_accel_rps2,
-        )
-
-
-@dataclass(frozen=True, slots=True)
-class GaitBob:
-    """Vertical bob of the mount while walking: ``A(s) sin(phase)``.
-
-    Amplitude and frequency grow with planar speed ``s`` up to ``ref_speed_mps``; below
-    ``min_speed_mps`` the robot stands and the bob is zero.
-    """
-
-    #: Bob amplitude at ``ref_speed_mps`` and above (m).
-    amplitude_m: float = 0.02
-    #: Step frequency at a slow walk and at ``ref_speed_mps`` (Hz).
-    freq_min_hz: float = 1.5
-    freq_max_hz: float = 2.0
-    ref_speed_mps: float = 1.0
-    min_speed_mps: float = 0.05
-
-    def __post_init__(self) -> None:
-        _check_nonneg(
-            "GaitBob",
-            amplitude_m=self.amplitude_m,
-            freq_min_hz=self.freq_min_hz,
-            freq_max_hz=self.freq_max_hz,
-            min_speed_mps=self.min_speed_mps,
-        )
-        if not self.ref_speed_mps > 0.0:
-            raise ConfigError(f"GaitBob.ref_speed_mps must be > 0; got {self.ref_speed_mps}")
-
-    def amplitude_and_freq(self, speed_mps: float) -> tuple[float, float]:
-        """``(amplitude_m, frequency_hz)`` at a planar speed."""
-        if speed_mps < self.min_speed_mps:
-            return 0.0, self.freq_min_hz
-        s = min(speed_mps / self.ref_speed_mps, 1.0)
-        return self.amplitude_m * s, self.freq_min_hz + (self.freq_max_hz - self.freq_min_hz) * s
-
-
-@dataclass(frozen=True, slots=True)
-class OdometryDrift:
-    """Errors of the legged odometry, applied only while the robot moves."""
-
-    #: Relative error of the measured planar speed (0.02 = reads 2 % high).
-    linear_scale_error: float = 0.02
-    #: Constant yaw-rate bias (rad/s).
-    yaw_rate_bias_rps: float = 0.003
-    #: White noise on each measured planar velocity component per 5 ms sub-step (m/s).
-    linear_noise_mps: float = 0.02
-    #: White noise on the measured yaw rate per sub-step (rad/s).
-    yaw_rate_noise_rps: float = 0.01
-
-    def __post_init__(self) -> None:
-        _check_nonneg(
-            "OdometryDrift",
-            linear_noise_mps=self.linear_noise_mps,
-            yaw_rate_noise_rps=self.yaw_rate_noise_rps,
-        )
-
-
-@dataclass(frozen=True, slots=True, eq=False)
-class PathTrajectory:
-    """Waypoints walked at constant speed with turns in place: pose and twist at any time.
-
-    Parameters
-    ----------
-    waypoints_xy
-        ``(K, 2)`` floor points (m, world frame), ``K >= 2``.
-    speed_mps
-        Walking speed along each segment (m/s).
-    turn_rate_rps
-        Yaw rate of the turns in place at the waypoints (rad/s).
-    t_start_s
-        When the walk starts; before it the robot stands at the first waypoint.
-    initial_yaw_rad
-        Heading at the start; ``None`` faces the first segment.
-    """
-
-    waypoints_xy: F64
-    speed_mps: float
-    turn_rate_rps: float = 1.0
-    t_start_s: float = 0.0
-    initial_yaw_rad: float | None = None
-    _phases: F64 = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        wp = np.asarray(self.waypoints_xy, dtype=np.float64)
-        if wp.ndim != 2 or wp.shape[1] != 2 or wp.shape[0] < 2:
-            raise ConfigError(f"path waypoints_xy must have shape (K>=2, 2); got {wp.shape}")
-        if not self.speed_mps > 0.0:
-            raise ConfigError(f"path speed_mps must be > 0; got {self.speed_mps}")
-        if not self.turn_rate_rps > 0.0:
-            raise ConfigError(f"path turn_rate_rps must be > 0; got {self.turn_rate_rps}")
-        wp.flags.writeable = False
-        object.__setattr__(self, "waypoints_xy", wp)
-        seg = np.diff(wp, axis=0)
-        yaws = np.arctan2(seg[:, 1], seg[:, 0])
-        prev = yaws[0] if self.initial_yaw_rad is None else self.initial_yaw_rad
-        # Phases: (kind, t0, t1, x0, y0, yaw0, dx/dt, dy/dt, dyaw/dt)
-        phases: list[tuple[float, ...]] = []
-        t = self.t_start_s
-        for k in range(seg.shape[0]):
-            dyaw = _wrap_angle(float(yaws[k] - prev))
-            if abs(dyaw) > 1e-9:
-                dur = abs(dyaw) / self.turn_rate_rps
-                rate = np.sign(dyaw) * self.turn_rate_rps
-                phases.append((0.0, t, t + dur, wp[k, 0], wp[k, 1], prev, 0.0, 0.0, rate))
-                t += dur
-            length = float(np.hypot(*seg[k]))
-            dur = length / self.speed_mps
-            vx, vy = (seg[k] / max(length, 1e-12)) * self.speed_mps
-            phases.append((1.0, t, t + dur, wp[k, 0], wp[k, 1], yaws[k], vx, vy, 0.0))
-            t += dur
-            prev = float(yaws[k])
-        object.__setattr__(self, "_phases", np.array(phases, dtype=np.float64))
-
-    @property
-    def t_end_s(self) -> float:
-        """When the last waypoint is reached."""
-        return float(self._phases[-1, 2])
-
-    def pose_twist(self, t_s: float) -> tuple[float, float, float, float, float, float]:
-        """``(x, y, yaw, vx_r, vy_r, wz)`` at ``t_s``: pose in {W}, twist in {R}."""
-        ph = self._phases
-        if t_s <= ph[0, 1]:
-            row = ph[0]
-            return float(row[3]), float(row[4]), float(row[5]), 0.0, 0.0, 0.0
-        if t_s >= ph[-1, 2]:
-            row = ph[-1]
-            dt = row[2] - row[1]
-            yaw = row[5] + row[8] * dt
-            return float(row[3] + row[6] * dt), float(row[4] + row[7] * dt), float(yaw), 0, 0, 0
-        i = int(np.searchsorted(ph[:, 2], t_s, side="right"))
-        row = ph[min(i, ph.shape[0] - 1)]
-        dt = t_s - row[1]
-        yaw = float(row[5] + row[8] * dt)
-        if row[0] == 1.0:
-            return (
-                float(row[3] + row[6] * dt),
-                float(row[4] + row[7] * dt),
-                yaw,
-                self.speed_mps,
-                0.0,
-                0.0,
-            )
-        return float(row[3]), float(row[4]), yaw, 0.0, 0.0, float(row[8])
 
 
 Mode = Literal["fixed", "path", "command"]
