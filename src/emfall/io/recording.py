@@ -40,25 +40,39 @@ Robustness: ``close()`` (called by ``__exit__`` whatever happened) always writes
 summary and footer, so a failure in the middle of a recording leaves a complete, readable
 file holding every message written before it. Chunks are kept small (256 KiB by default) so
 that even a killed process loses little (``mcap recover`` restores the finished chunks).
+
+The topic and frame names, the ``/radar/tracks`` JSON and :func:`jsonable` live in
+:mod:`emfall.io.recording_schema`, the file lifecycle and channel bookkeeping in
+:mod:`emfall.io.recording_file` (``McapRecorder``'s base class); the public names are
+re-exported here, so import from this module.
 """
 
 from __future__ import annotations
 
 import json
-import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from types import TracebackType
-from typing import IO, Any, TypeVar
+from typing import Any
 
-import numpy as np
-from mcap.well_known import MessageEncoding, Profile, SchemaEncoding
-from mcap.writer import CompressionType, Writer
-from mcap_ros2._dynamic import serialize_dynamic
 from numpy.typing import ArrayLike
 
-from emfall import __version__
-from emfall.errors import RecordingError
+from emfall.io.recording_file import McapFile
+from emfall.io.recording_schema import (
+    FRAME_BASE_LINK,
+    FRAME_ODOM,
+    FRAME_RADAR,
+    GENERIC_SCHEMA,
+    RADAR_TRACKS_SCHEMA,
+    TOPIC_ODOM,
+    TOPIC_POINTS,
+    TOPIC_RAW,
+    TOPIC_TF,
+    TOPIC_TF_STATIC,
+    TOPIC_TRACKS,
+    json_schema_name,
+    jsonable,
+    radar_tracks_message,
+)
 from emfall.io.ros2_msgs import (
     ODOMETRY,
     ODOMETRY_MSGDEF,
@@ -92,128 +106,8 @@ __all__ = [
     "radar_tracks_message",
 ]
 
-TOPIC_POINTS = "/radar/points"
-TOPIC_TRACKS = "/radar/tracks"
-TOPIC_RAW = "/radar/raw"
-TOPIC_ODOM = "/robot/odom"
-TOPIC_TF = "/tf"
-TOPIC_TF_STATIC = "/tf_static"
 
-#: Sensor frame {S} (``/radar/points``), robot frame {R} and odometry world frame {W}.
-FRAME_RADAR = "radar"
-FRAME_BASE_LINK = "base_link"
-FRAME_ODOM = "odom"
-
-_T = TypeVar("_T")
-
-_NUMBER = {"type": "number"}
-_NULLABLE_NUMBER = {"type": ["number", "null"]}
-
-#: JSON schema of ``/radar/tracks`` messages (one per radar frame).
-RADAR_TRACKS_SCHEMA: dict[str, Any] = {
-    "$schema": "https://json-schema.org/draft/2020-12/schema",
-    "title": "emfall.RadarTracks",
-    "description": "The radar's own tracker output (TI TLV 1010, sensor frame) and frame data.",
-    "type": "object",
-    "properties": {
-        "frame_number": {"type": "integer"},
-        "timestamp_s": _NUMBER,
-        "tracks": {
-            "type": "array",
-            "items": {
-                "type": "object",
-                "properties": {
-                    "tid": {"type": "integer"},
-                    **{
-                        k: _NULLABLE_NUMBER
-                        for k in ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "confidence")
-                    },
-                },
-            },
-        },
-        "heights": {
-            "type": "array",
-            "items": {
-                "type": "object",
-                "properties": {
-                    "tid": {"type": "integer"},
-                    "max_z": _NULLABLE_NUMBER,
-                    "min_z": _NULLABLE_NUMBER,
-                },
-            },
-        },
-        "presence": {"type": ["integer", "null"]},
-        "frame_period_s": _NULLABLE_NUMBER,
-        "platform": {"type": "integer"},
-        "version": {"type": "integer"},
-        "tlv_types": {"type": "array", "items": {"type": "integer"}},
-        "target_index": {"type": ["array", "null"], "items": {"type": "integer"}},
-    },
-    "required": ["frame_number", "timestamp_s", "tracks"],
-}
-
-_GENERIC_SCHEMA: dict[str, Any] = {"type": "object"}
-
-_COMPRESSION = {
-    "zstd": CompressionType.ZSTD,
-    "lz4": CompressionType.LZ4,
-    "none": CompressionType.NONE,
-}
-
-
-def jsonable(obj: Any) -> Any:
-    """``obj`` made JSON-safe: numpy arrays and scalars to lists and numbers, tuples to
-    lists, dataclass-like objects with ``to_json()`` through it, NaN and infinities to
-    ``None`` (JSON has no NaN, and Foxglove rejects it)."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if obj is None or isinstance(obj, bool | int | str):
-        return obj
-    if isinstance(obj, np.ndarray):
-        if obj.dtype.names is not None:
-            return [{name: jsonable(row[name].item()) for name in obj.dtype.names} for row in obj]
-        return jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return jsonable(obj.item())
-    if isinstance(obj, Mapping):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [jsonable(v) for v in obj]
-    to_json = getattr(obj, "to_json", None)
-    if callable(to_json):
-        return jsonable(to_json())
-    raise TypeError(f"cannot write {type(obj).__name__} as JSON; expected numbers, strings, ...")
-
-
-def _records(array: np.ndarray[Any, Any]) -> list[dict[str, Any]]:
-    """Rows of a structured array as JSON objects (column-wise ``tolist`` then zip)."""
-    names = array.dtype.names or ()
-    columns = [jsonable(array[name].tolist()) for name in names]
-    return [dict(zip(names, row, strict=True)) for row in zip(*columns, strict=True)]
-
-
-def radar_tracks_message(frame: RadarFrame) -> dict[str, Any]:
-    """The ``/radar/tracks`` JSON object of ``frame`` (see ``RADAR_TRACKS_SCHEMA``)."""
-    return {
-        "frame_number": int(frame.frame_number),
-        "timestamp_s": float(frame.timestamp_s),
-        "tracks": _records(frame.tracks),
-        "heights": _records(frame.heights),
-        "presence": frame.presence,
-        "frame_period_s": frame.frame_period_s,
-        "platform": int(frame.platform),
-        "version": int(frame.version),
-        "tlv_types": [int(t) for t in frame.tlv_types],
-        "target_index": None if frame.target_index is None else frame.target_index.tolist(),
-    }
-
-
-def _schema_name(topic: str) -> str:
-    parts = [p for p in topic.split("/") if p]
-    return "emfall." + "".join(p[:1].upper() + p[1:] for p in parts)
-
-
-class McapRecorder:
+class McapRecorder(McapFile):
     """Write radar frames, odometry and JSON topics to one MCAP file.
 
     Nothing is opened in ``__init__``: use it as a context manager or call ``open()`` and
@@ -242,91 +136,8 @@ class McapRecorder:
     def __init__(
         self, path: str | Path, *, chunk_size: int = 256 * 1024, compression: str = "zstd"
     ) -> None:
-        if compression not in _COMPRESSION:
-            raise ValueError(
-                f"compression must be one of {sorted(_COMPRESSION)}; got {compression!r}"
-            )
-        if chunk_size <= 0:
-            raise ValueError(f"chunk_size must be > 0; got {chunk_size}")
-        self.path = Path(path)
-        self._chunk_size = chunk_size
-        self._compression = _COMPRESSION[compression]
-        self._stream: IO[bytes] | None = None
-        self._writer: Writer | None = None
-        self._closed = False
-        self._schemas: dict[str, int] = {}
-        self._channels: dict[str, int] = {}
-        self._encoders: dict[str, Callable[[Any], bytes]] = {}
-        self._sequence: dict[str, int] = {}
+        super().__init__(path, chunk_size=chunk_size, compression=compression)
         self._static_children: set[str] = set()
-        self.messages_written = 0
-
-    # -- lifecycle ---------------------------------------------------------------------
-
-    @property
-    def is_open(self) -> bool:
-        """True between ``open()`` and ``close()``."""
-        return self._writer is not None
-
-    def open(self) -> McapRecorder:
-        """Create the file and write the MCAP header; returns ``self``."""
-        if self._writer is not None:
-            return self
-        if self._closed:
-            raise RecordingError(f"recording {self.path} was already closed; open a new one")
-        try:
-            self._stream = open(self.path, "wb")  # noqa: SIM115 (closed in close())
-            writer = Writer(
-                self._stream, chunk_size=self._chunk_size, compression=self._compression
-            )
-            writer.start(profile=Profile.ROS2, library=f"emfall {__version__}")
-        except OSError as exc:
-            if self._stream is not None:
-                self._stream.close()
-                self._stream = None
-            raise RecordingError(
-                f"cannot create recording {self.path}: {exc.strerror or exc}"
-            ) from exc
-        self._writer = writer
-        return self
-
-    def close(self) -> None:
-        """Write the summary and footer and close the file (safe to call twice)."""
-        writer, stream = self._writer, self._stream
-        self._writer = None
-        self._stream = None
-        self._closed = True
-        if writer is None or stream is None:
-            return
-        error: OSError | None = None
-        try:
-            writer.finish()  # type: ignore[no-untyped-call]
-        except OSError as exc:
-            error = exc
-        try:
-            stream.close()
-        except OSError as exc:
-            error = error or exc
-        if error is not None:
-            raise RecordingError(
-                f"cannot finish recording {self.path}: {error.strerror or error}"
-            ) from error
-
-    def __enter__(self) -> McapRecorder:
-        return self.open()
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        try:
-            self.close()
-        except RecordingError:
-            if exc is None:
-                raise
-            # The original failure matters more; the file holds what was written so far.
 
     # -- writing -----------------------------------------------------------------------
 
@@ -470,8 +281,8 @@ class McapRecorder:
             raise ValueError(f"topic must start with '/'; got {topic!r}")
         self._write_json_bytes(
             topic,
-            _schema_name(topic),
-            schema if schema is not None else _GENERIC_SCHEMA,
+            json_schema_name(topic),
+            schema if schema is not None else GENERIC_SCHEMA,
             jsonable(obj),
             nanoseconds(timestamp_s),
             self._next_sequence(topic),
@@ -489,85 +300,3 @@ class McapRecorder:
             for k, v in data.items()
         }
         self._guard(lambda: writer.add_metadata(name, record))
-
-    # -- internals ---------------------------------------------------------------------
-
-    def _require_open(self) -> Writer:
-        if self._writer is None:
-            state = "closed" if self._closed else "not open yet"
-            raise RecordingError(
-                f"recording {self.path} is {state}; use 'with McapRecorder(...)' or open()"
-            )
-        return self._writer
-
-    def _guard(self, action: Callable[[], _T]) -> _T:
-        try:
-            return action()
-        except OSError as exc:
-            raise RecordingError(
-                f"cannot write recording {self.path}: {exc.strerror or exc}"
-            ) from exc
-
-    def _next_sequence(self, topic: str) -> int:
-        seq = self._sequence.get(topic, 0)
-        self._sequence[topic] = (seq + 1) & 0xFFFFFFFF
-        return seq
-
-    def _channel(
-        self, topic: str, schema_name: str, encoding: str, schema_data: bytes, msg_enc: str
-    ) -> int:
-        channel = self._channels.get(topic)
-        if channel is None:
-            writer = self._require_open()
-            schema_id = self._schemas.get(schema_name)
-            if schema_id is None:
-                schema_id = self._guard(
-                    lambda: int(writer.register_schema(schema_name, encoding, schema_data))
-                )
-                self._schemas[schema_name] = schema_id
-            sid = schema_id
-            channel = self._guard(lambda: int(writer.register_channel(topic, msg_enc, sid)))
-            self._channels[topic] = channel
-        return channel
-
-    def _write_ros2(
-        self, topic: str, type_name: str, msgdef: str, msg: Any, log_ns: int, seq: int
-    ) -> None:
-        writer = self._require_open()
-        encoder = self._encoders.get(type_name)
-        if encoder is None:
-            encoder = serialize_dynamic(type_name, msgdef)[type_name]
-            self._encoders[type_name] = encoder
-        data = encoder(msg)
-        channel = self._channel(
-            topic, type_name, SchemaEncoding.ROS2, msgdef.encode(), MessageEncoding.CDR
-        )
-        self._add(writer, channel, log_ns, seq, data)
-
-    def _write_json_bytes(
-        self,
-        topic: str,
-        schema_name: str,
-        schema: Mapping[str, Any],
-        obj: Any,
-        log_ns: int,
-        seq: int,
-    ) -> None:
-        writer = self._require_open()
-        data = json.dumps(obj, allow_nan=False, separators=(",", ":")).encode()
-        channel = self._channel(
-            topic,
-            schema_name,
-            SchemaEncoding.JSONSchema,
-            json.dumps(dict(schema)).encode(),
-            MessageEncoding.JSON,
-        )
-        self._add(writer, channel, log_ns, seq, data)
-
-    def _add(self, writer: Writer, channel: int, log_ns: int, seq: int, data: bytes) -> None:
-        self._guard(
-            lambda: writer.add_message(
-                channel_id=channel, log_time=log_ns, data=data, publish_time=log_ns, sequence=seq
-            )
-        )
-        self.messages_written += 1
