@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from emfall.sim.body import Body, P, forward_kinematics
+from emfall.sim.pose_cache import PosePairCache
 from emfall.sim.scatterers import Scatterers
 from emfall.sim.script import FallSpeed as FallSpeed
 from emfall.sim.script import Interval, Script, ScriptEvents
@@ -64,7 +65,9 @@ class Person:
         self.script = script
         self.body = Body(subject.dims)
         self.dt_s = float(dt_s)
-        self._cache: dict[float, tuple[F64, F64]] = {}
+        self._poses = PosePairCache(
+            script.params, lambda q: forward_kinematics(q, subject.dims), self.dt_s
+        )
 
     @property
     def duration_s(self) -> float:
@@ -80,20 +83,9 @@ class Person:
         t = np.atleast_1d(np.asarray(t_s, dtype=np.float64))
         return forward_kinematics(self.script.params(t), self.subject.dims)
 
-    def _pair(self, t_s: float) -> tuple[F64, F64]:
-        """Parameters and joints at ``(t − dt, t)``, cached for the last few times."""
-        hit = self._cache.get(t_s)
-        if hit is None:
-            q = self.script.params(np.array([t_s - self.dt_s, t_s]))
-            hit = (q, forward_kinematics(q, self.subject.dims))
-            if len(self._cache) >= 4:
-                self._cache.pop(next(iter(self._cache)))
-            self._cache[t_s] = hit
-        return hit
-
     def truth(self, t_s: float) -> ObjectTruth:
         """Ground truth at time ``t_s`` (shares the pose cache with ``scatterers``)."""
-        q, j = self._pair(float(t_s))
+        q, j = self._poses.pair(float(t_s))
         com = self.body.centre_of_mass(j)
         activity, phase = self.script.label(float(t_s))
         return ObjectTruth(
@@ -145,7 +137,7 @@ class Person:
         self, t_s: float, radar_position_w: ArrayLike, rng: np.random.Generator
     ) -> Scatterers:
         """Scattering candidates at ``t_s`` on the side facing ``radar_position_w`` ``(3,)``."""
-        q, j = self._pair(float(t_s))
+        q, j = self._poses.pair(float(t_s))
         return self.body.scatterers(
             j[1],
             j[0],

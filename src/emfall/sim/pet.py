@@ -37,6 +37,7 @@ from emfall.sim.pet_body import (
 )
 from emfall.sim.pet_timeline import PetFn as PetFn
 from emfall.sim.pet_timeline import PetScript
+from emfall.sim.pose_cache import PosePairCache
 from emfall.sim.scatterers import ObjectKind, Scatterers
 from emfall.sim.truth import ObjectTruth
 
@@ -90,7 +91,7 @@ class Pet:
         per_area = _PER_AREA_HUMAN * FUR_FACTOR
         self._rcs_per_area_cand = per_area / _SEG_COUNT.astype(np.float64)
         self._breathes = self._segment == 0
-        self._cache: dict[float, tuple[F64, F64]] = {}
+        self._poses = PosePairCache(script.params, lambda q: _pet_fk(q, size), self.dt_s)
 
     @property
     def duration_s(self) -> float:
@@ -126,19 +127,9 @@ class Pet:
             for k in range(n)
         ]
 
-    def _pair(self, t_s: float) -> tuple[F64, F64]:
-        hit = self._cache.get(t_s)
-        if hit is None:
-            q = self.script.params(np.array([t_s - self.dt_s, t_s]))
-            hit = (q, _pet_fk(q, self.script.size))
-            if len(self._cache) >= 4:
-                self._cache.pop(next(iter(self._cache)))
-            self._cache[t_s] = hit
-        return hit
-
     def truth(self, t_s: float) -> ObjectTruth:
         """Ground truth at ``t_s`` (shares the pose cache with ``scatterers``)."""
-        q, j = self._pair(float(t_s))
+        q, j = self._poses.pair(float(t_s))
         centre = 0.5 * (j[:, 0] + j[:, 1])
         top = (np.maximum(j[1, _SEG_A, 2], j[1, _SEG_B, 2]) + self._radii).max()
         return ObjectTruth(
@@ -157,7 +148,7 @@ class Pet:
         self, t_s: float, radar_position_w: ArrayLike, rng: np.random.Generator
     ) -> Scatterers:
         """Scattering candidates at ``t_s`` on the side facing ``radar_position_w``."""
-        q, j = self._pair(float(t_s))
+        q, j = self._poses.pair(float(t_s))
         pos, vel, rcs = _sample_capsules(
             j[1, _SEG_A],
             j[1, _SEG_B],
