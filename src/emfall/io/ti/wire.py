@@ -90,16 +90,7 @@ HEADER_SIZE: Final[int] = 40
 
 #: xWR1443 SDK header: as ``HEADER_DTYPE`` without ``subFrameNumber``, 36 bytes.
 HEADER_XWR14XX_DTYPE: Final = np.dtype(
-    [
-        ("magic", "V8"),
-        ("version", "<u4"),
-        ("total_packet_len", "<u4"),
-        ("platform", "<u4"),
-        ("frame_number", "<u4"),
-        ("time_cpu_cycles", "<u4"),
-        ("num_detected_obj", "<u4"),
-        ("num_tlvs", "<u4"),
-    ]
+    [(name, HEADER_DTYPE.fields[name][0]) for name in HEADER_DTYPE.names[:-1]]  # type: ignore[index]
 )
 HEADER_XWR14XX_SIZE: Final[int] = 36
 
