@@ -19,9 +19,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "ACTION_KINDS",
     "HEIGHT_DTYPE",
     "POINT_DTYPE",
     "TRACK_DTYPE",
+    "Action",
     "FallEvent",
     "RadarFrame",
     "RobotState",
@@ -375,11 +377,49 @@ class FallEvent:
         object.__setattr__(self, "position", readonly(np.asarray(self.position, dtype=np.float64)))
 
 
+ActionKind = Literal["alert", "escalate", "follow", "idle"]
+#: The decisions a policy may take: ``alert`` (a fall), ``escalate`` (a long lie or an alert
+#: nobody acknowledged), ``follow`` (keep the person in view with the planner's command),
+#: ``idle`` (nothing to do).
+ACTION_KINDS: tuple[ActionKind, ...] = ("alert", "escalate", "follow", "idle")
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Action:
+    """One decision of the decision stage, for the action sinks (alerts, robot commands).
+
+    ``alert_id`` is set on ``alert`` and ``escalate``: unique and stable for the event it
+    answers (sinks de-duplicate on it; delivery is at-least-once). ``cmd_vel`` is the planar
+    robot command ``(vx, vy, wz)`` in {R} (m/s, rad/s) for ``follow``; ``position`` the
+    person's position in {W}. ``policy`` names who decided (``"rule"``, ``"llm"``);
+    ``fallback`` is true when the LLM's answer was rejected and the rule's decision stands.
+    """
+
+    kind: ActionKind
+    timestamp_s: float
+    message: str = ""
+    track_id: int | None = None
+    alert_id: str | None = None
+    position: NDArray[np.float64] | None = None
+    cmd_vel: tuple[float, float, float] | None = None
+    evidence: dict[str, float] = field(default_factory=dict)
+    policy: str = "rule"
+    fallback: bool = False
+
+    def __post_init__(self) -> None:
+        if self.kind not in ACTION_KINDS:
+            raise ValueError(f"Action.kind {self.kind!r}: expected one of {ACTION_KINDS}")
+        if self.position is not None:
+            object.__setattr__(
+                self, "position", readonly(np.asarray(self.position, dtype=np.float64))
+            )
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class StepResult:
     """What ``Pipeline.step`` returns for one frame."""
 
     tracks: tuple[Track, ...] = ()
     events: tuple[FallEvent, ...] = ()
-    decisions: tuple[Any, ...] = ()
+    decisions: tuple[Action, ...] = ()
     timing_s: dict[str, float] = field(default_factory=dict)
