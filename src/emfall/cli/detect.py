@@ -96,9 +96,17 @@ def run(args: argparse.Namespace) -> int:
     manifest = args.file.parent.parent / "manifest.json"
     if args.file.suffix == ".npz" and manifest.is_file():
         from emfall.eval.data import dataset_radar, load_dataset
+        from emfall.eval.tracks import sequence_config
 
-        # a dataset sequence: perceive it with the radar it was simulated with
-        config = dataset_radar(load_dataset(args.file.parent.parent), config)
+        # a dataset sequence: perceive it with the radar it was simulated with (the
+        # sequence's own set-up when the manifest records one)
+        ds = load_dataset(args.file.parent.parent)
+        config = dataset_radar(ds, config)
+        root = args.file.parent.parent.resolve()
+        for info in getattr(ds, "sequences", ()):
+            if (root / info.file).resolve() == args.file.resolve():
+                config = sequence_config(info, config)
+                break
     pipe = Pipeline.from_config(config)
     n_frames = n_events = 0
     for frame, state in progress(frames_of(args.file), label="frames"):

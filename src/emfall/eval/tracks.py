@@ -25,6 +25,7 @@ __all__ = [
     "TrackSource",
     "oracle_tracks",
     "pipeline_tracks",
+    "sequence_config",
     "sequence_tracks",
     "subject_mask",
 ]
@@ -71,9 +72,36 @@ def _subject_xy(seq: Any) -> NDArray[np.float64]:
     return out
 
 
+def sequence_config(info: Any, config: EmfallConfig) -> EmfallConfig:
+    """``config`` with the radar sequence ``info`` was simulated with.
+
+    A dataset drawn from a set-up mix (``emfall dataset make --setups mix``) gives every
+    sequence its own mount height, down-tilt and frame period, recorded in its manifest
+    entry (``meta["setup"]``). Perception must place the points with that mount (heights
+    above the floor) and the features must run on that clock, exactly as a deployment sets
+    ``[radar.mount]`` and ``[radar] frame_period_s`` for its own radar. Without a recorded
+    set-up ``config`` is returned unchanged.
+    """
+    setup = (getattr(info, "meta", None) or {}).get("setup")
+    if not isinstance(setup, dict):
+        return config
+    radar = config.radar
+    mount = radar.mount
+    if "height_m" in setup or "tilt_deg" in setup:
+        mount = dataclasses.replace(
+            mount,
+            height_m=float(setup.get("height_m", mount.height_m)),
+            elevation_tilt_deg=float(setup.get("tilt_deg", mount.elevation_tilt_deg)),
+        )
+    period = float(setup.get("frame_period_s", radar.frame_period_s))
+    radar = dataclasses.replace(radar, mount=mount, frame_period_s=period)
+    return dataclasses.replace(config, radar=radar)
+
+
 def sequence_tracks(seq: Any, config: EmfallConfig, source: TrackSource) -> SequenceTracks:
-    """Run ``source`` over one loaded ``emfall.sim`` ``Sequence``."""
-    frames = source(seq, config)
+    """Run ``source`` over one loaded ``emfall.sim`` ``Sequence`` with the radar that
+    sequence was recorded with (``sequence_config``)."""
+    frames = source(seq, sequence_config(seq.info, config))
     fall = seq.info.meta.get("fall") or {}
     t_impact = float(fall.get("t_impact_s", np.nan)) if seq.info.is_fall else float("nan")
     return SequenceTracks(
