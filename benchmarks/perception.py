@@ -689,6 +689,266 @@ def table_e(n_clips: int) -> dict[str, Any]:
     return out
 
 
+# --------------------------------------------------------------------------- sparse sweep
+
+SWEEP_HEIGHTS_M = (1.2, 1.7, 2.2)
+SWEEP_TILTS_DEG = (0.0, 8.0, 15.0)
+SWEEP_PERIODS_S = (0.055, 0.1)
+SWEEP_LIE_S = 62.0
+
+
+def sweep_scene(height_m: float, tilt_deg: float, period_s: float, seed: int) -> tuple[Any, Any]:
+    """The sweep's recording: a fixed radar in the living room, a person who walks, sits on
+    the sofa, gets up, walks, falls and lies still for ``SWEEP_LIE_S``; a cat and a medium
+    dog wander the whole time; multipath ghosts, clutter and false alarms on.
+
+    Returns ``(scene, marks)`` with the times ``fall_start``, ``impact``, ``sit`` (s).
+    """
+    from emfall.sim.home.standard_rooms import make_room
+    from emfall.sim.people.person import Person
+    from emfall.sim.people.script import Script
+    from emfall.sim.people.subject import sample_subject
+    from emfall.sim.pets.scripts import wandering_pet
+    from emfall.sim.robot.platform import Platform
+    from emfall.sim.scenes.scene import Scene
+
+    cfg = sweep_config(height_m, tilt_deg, period_s)
+    rng = np.random.default_rng(seed)
+    room = make_room("living_room", np.random.default_rng([seed, 7]))
+    subject = sample_subject(rng, f"sweep-{seed}")
+    sofa = room.seat("sofa")
+    seat_xy = sofa.usable_centre_xy_m
+    sc = Script((1.0, 1.2), 0.0, subject=subject, seed=seed)
+    sc.walk_to((3.8, 1.3)).walk_to((2.0, 3.3))
+    t_sit = sc.duration_s
+    sc.sit_down(seat_xy, 0.45, -np.pi / 2, kind="sofa").sit(8.0).stand_up()
+    spot = np.array([2.6 + 0.3 * (seed % 3), 1.6 + 0.2 * (seed % 2)])
+    sc.walk_to(spot).stand(1.5)
+    t_fall = sc.duration_s
+    sc.fall(("forward", "backward", "sideways", "collapse")[seed % 4])
+    t_impact = sc.duration_s
+    sc.lie(SWEEP_LIE_S, still=True)
+    actors: list[Any] = [
+        Person(0, subject, sc),
+        wandering_pet(1, "cat", room, sc.duration_s, rng),
+        wandering_pet(2, "medium_dog", room, sc.duration_s, rng),
+    ]
+    x, y, _ = room.radar_pose_xy_yaw
+    lx, ly, _ = room.size_m
+    yaw = float(np.arctan2(ly / 2 - y, lx / 2 - x))
+    scene = Scene(
+        name=f"sweep-{height_m}-{tilt_deg}-{period_s}",
+        room=room,
+        actors=tuple(actors),
+        platform=Platform.fixed(cfg.radar.mount, x, y, yaw),
+        duration_s=sc.duration_s,
+        frame_period_s=period_s,
+        radar=cfg.sim.radar,
+    )
+    return scene, {"sit": t_sit, "fall_start": t_fall, "impact": t_impact}
+
+
+def sweep_config(height_m: float, tilt_deg: float, period_s: float) -> EmfallConfig:
+    """The default configuration with the sweep cell's radar (fall inference off)."""
+    return load_config_dict(
+        {
+            "radar": {
+                "frame_period_s": period_s,
+                "mount": {"height_m": height_m, "elevation_tilt_deg": tilt_deg},
+            },
+            "inference": {"enabled": False},
+        }
+    )
+
+
+def _simulate_truth(scene: Any, seed: int) -> list[tuple[RadarFrame, float, list[dict[str, Any]]]]:
+    """Frames with the people's truth in the pipeline's world (floor under the mount)."""
+    from emfall.sim.scenes.scene import SceneSimulator
+
+    out = []
+    T_inv = None
+    for sf, _odom, T_WS in SceneSimulator(scene, seed=seed).steps():
+        if T_inv is None:
+            T_inv = invert_transform(sf.truth.robot.T_WR)
+        S_inv = invert_transform(T_WS)
+        people = []
+        for o in sf.truth.objects:
+            if o.kind != "person":
+                continue
+            c_s = transform_points(S_inv, o.centre)
+            az = math.degrees(math.atan2(c_s[0], c_s[1]))
+            rng_m = float(np.hypot(c_s[0], c_s[1]))
+            in_view = (
+                abs(az) <= IN_VIEW_AZ_DEG and IN_VIEW_RANGE_M[0] <= rng_m <= IN_VIEW_RANGE_M[1]
+            )
+            c_w = transform_points(T_inv, o.centre)
+            lying = (
+                o.activity in ("lie", "lie_floor")
+                or (o.fall_phase in ("impact", "post_fall") and o.top_z < 0.7)
+                or o.top_z < 0.6
+            )
+            people.append(
+                {
+                    "id": o.object_id,
+                    "xy": c_w[:2],
+                    "heading": o.heading_rad + math.atan2(T_inv[1, 0], T_inv[0, 0]),
+                    "lying": lying,
+                    "in_view": in_view,
+                    "activity": o.activity,
+                }
+            )
+        out.append((sf.frame, sf.truth.timestamp_s, people))
+    return out
+
+
+def _posture(p: dict[str, Any]) -> str:
+    if p["lying"]:
+        return "lying"
+    if p["activity"] in ("sit", "sit_down", "stand_up"):
+        return "seated"
+    return "upright"
+
+
+def sweep_cell(
+    cfg: EmfallConfig,
+    recording: list[tuple[RadarFrame, float, list[dict[str, Any]]]],
+    marks: dict[str, float],
+    level: str,
+    seed: int,
+) -> dict[str, Any]:
+    """Run perception over one (thinned) recording and score it (see ``sweep``)."""
+    from emfall.eval.sparse import SPARSE_LEVELS, thin_frame
+
+    spec = SPARSE_LEVELS.get(level)
+    rng = np.random.default_rng([seed, 91])
+    pipe = Pipeline.from_config(cfg)
+    period = cfg.radar.frame_period_s
+    first_view: float | None = None
+    first_human: float | None = None
+    cover: dict[str, list[int]] = defaultdict(lambda: [0, 0])
+    track_frames: dict[int, int] = defaultdict(int)
+    track_match: dict[int, int] = defaultdict(int)
+    pre_fall_ids: dict[int, int] = defaultdict(int)
+    lie_ids: dict[int, int] = defaultdict(int)
+    life: list[tuple[float, dict[int, Track]]] = []
+    points = 0
+    empty = 0
+    for frame, t, people in recording:
+        if spec is not None:
+            frame, _ = thin_frame(frame, rng, spec)
+        n = int(frame.points.shape[0])
+        points += n
+        empty += n == 0
+        res = pipe.step(frame)
+        hum = [tr for tr in res.tracks if tr.is_human and tr.status in ("confirmed", "coasting")]
+        p = people[0]
+        match = [tr for tr in hum if _dist(p, tr) <= MATCH_M]
+        for tr in hum:
+            track_frames[tr.track_id] += 1
+            if any(_dist(q, tr) <= MATCH_M for q in people):
+                track_match[tr.track_id] += 1
+        if p["in_view"]:
+            if first_view is None:
+                first_view = t
+            if match and first_human is None:
+                first_human = t
+            if t - first_view >= GRACE_S:
+                c = cover[_posture(p)]
+                c[0] += bool(match)
+                c[1] += 1
+        if marks["fall_start"] - 1.0 <= t < marks["fall_start"]:
+            for tr in match:
+                pre_fall_ids[tr.track_id] += 1
+        if marks["impact"] + 1.0 <= t <= marks["impact"] + 2.0:
+            for tr in res.tracks:
+                if tr.status in ("confirmed", "coasting") and _dist(p, tr) <= 1.0:
+                    lie_ids[tr.track_id] += 1
+        if marks["impact"] + 1.0 <= t <= marks["impact"] + 61.0:
+            life.append((t, {tr.track_id: tr for tr in res.tracks}))
+    kept = False
+    same_id = False
+    if lie_ids:
+        tid = max(lie_ids, key=lambda k: lie_ids[k])
+        kept = all(
+            tid in trs and trs[tid].status != "deleted" and trs[tid].is_human for _, trs in life
+        )
+        same_id = bool(pre_fall_ids) and max(pre_fall_ids, key=lambda k: pre_fall_ids[k]) == tid
+    minutes = len(recording) * period / 60.0
+    false_ids = [tid for tid, k in track_frames.items() if track_match[tid] < 0.5 * k]
+    tot_hit = sum(c[0] for c in cover.values())
+    tot = sum(c[1] for c in cover.values())
+    return {
+        "points_per_frame": round(points / max(1, len(recording)), 2),
+        "empty_share": round(empty / max(1, len(recording)), 3),
+        "time_to_first_human_s": None
+        if first_human is None or first_view is None
+        else round(first_human - first_view, 2),
+        "human_cover_share": round(tot_hit / tot, 4) if tot else None,
+        **{
+            f"human_cover_{k}": round(v[0] / v[1], 4) if v[1] else None
+            for k, v in sorted(cover.items())
+        },
+        "fall_lie_kept": kept,
+        "fall_same_id": same_id and kept,
+        "false_human_tracks": len(false_ids),
+        "false_human_per_min": round(len(false_ids) / minutes, 3),
+    }
+
+
+def sweep(quick: bool, seed: int = 3) -> dict[str, Any]:
+    """The sparse-cloud and mount sweep (issue 9 round 3, item 1).
+
+    Cells: fixed radar height × down-tilt × frame period; per cell one recording
+    (``sweep_scene``) run as simulated and thinned (``emfall.eval.sparse.SPARSE_LEVELS``).
+    Per cell and level: ``time_to_first_human_s`` (person first in view → first confirmed
+    human track within 0.5 m), ``human_cover_share`` (share of in-view person frames after
+    a 1 s grace with such a track, also per posture), ``fall_lie_kept`` (the track matched
+    1–2 s after the impact stays, human, for 60 s), ``fall_same_id`` (and it is the track
+    the person had before the fall), ``false_human_per_min`` (human tracks matching no
+    person in at least half of their human frames: the pets, ghosts, clutter).
+    """
+    if quick:
+        cells = [(1.2, 0.0, 0.1), (2.2, 15.0, 0.055), (1.7, 8.0, 0.1), (2.2, 0.0, 0.1)]
+    else:
+        cells = [
+            (h, a, p) for h in SWEEP_HEIGHTS_M for a in SWEEP_TILTS_DEG for p in SWEEP_PERIODS_S
+        ]
+    levels = ("sim", "1-5", "1-2")
+    rows = []
+    for i, (h, a, p) in enumerate(cells):
+        scene, marks = sweep_scene(h, a, p, seed + i)
+        recording = _simulate_truth(scene, seed + i)
+        cfg = sweep_config(h, a, p)
+        for level in levels:
+            row = {"height_m": h, "tilt_deg": a, "frame_period_s": p, "level": level}
+            row.update(sweep_cell(cfg, recording, marks, level, seed + i))
+            rows.append(row)
+    summary: dict[str, Any] = {}
+    for level in levels:
+        sel = [r for r in rows if r["level"] == level]
+        ttf = [r["time_to_first_human_s"] for r in sel]
+        found = [v for v in ttf if v is not None]
+        summary[level] = {
+            "cells": len(sel),
+            "never_human_cells": sum(v is None for v in ttf),
+            "time_to_first_human_s_p50": round(float(np.median(found)), 2) if found else None,
+            "time_to_first_human_s_max": round(max(found), 2) if found else None,
+            "human_cover_share_mean": round(
+                float(np.mean([r["human_cover_share"] or 0.0 for r in sel])), 4
+            ),
+            "human_cover_lying_mean": round(
+                float(np.mean([r.get("human_cover_lying") or 0.0 for r in sel])), 4
+            ),
+            "fall_lie_kept_share": round(float(np.mean([r["fall_lie_kept"] for r in sel])), 3),
+            "fall_same_id_share": round(float(np.mean([r["fall_same_id"] for r in sel])), 3),
+            "false_human_per_min_mean": round(
+                float(np.mean([r["false_human_per_min"] for r in sel])), 3
+            ),
+            "points_per_frame_mean": round(float(np.mean([r["points_per_frame"] for r in sel])), 2),
+        }
+    return {"sweep_summary": summary, "sweep_cells": rows}
+
+
 # --------------------------------------------------------------------------- main
 
 
@@ -698,12 +958,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--skip-quality", action="store_true")
     ap.add_argument("--skip-speed", action="store_true")
     ap.add_argument("--skip-table-e", action="store_true")
+    ap.add_argument("--skip-sweep", action="store_true")
+    ap.add_argument(
+        "--sweep-only", action="store_true", help="only the sparse-cloud and mount sweep"
+    )
     ap.add_argument("--families", default="S1,S2,S3,S4,S5,S6,S7,S8")
     ap.add_argument("--duration", type=float, default=40.0, help="seconds per quality scene")
     ap.add_argument("--seeds", type=int, default=1, help="scenes per family and setting")
     args = ap.parse_args(argv)
     fams = args.families.split(",")
     out: dict[str, Any] = {}
+    if args.sweep_only:
+        out.update(sweep(args.quick))
+        json.dump(out, sys.stdout, indent=1, default=float)
+        print()
+        return 0
     if not args.skip_speed:
         out.update(speed(args.quick))
     gpath = REAL / "ti_tb470" / "fHistScene4_3d_0001.bin"
@@ -712,6 +981,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.skip_quality:
         out.update(quality(fams[:2] if args.quick else fams, args.duration, args.seeds))
         out.update(stillness(fams[:2] if args.quick else fams))
+    if not args.skip_sweep:
+        out.update(sweep(args.quick))
     if not args.skip_table_e:
         out["table_e"] = table_e(2 if args.quick else 6)
     json.dump(out, sys.stdout, indent=1, default=float)
