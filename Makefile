@@ -7,7 +7,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.emfall-installed
 
-.PHONY: install demo test lint typecheck imports pytest bench clean
+.PHONY: install system-deps demo test lint typecheck imports pytest bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,7 +16,22 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev,train]'
 	touch $(STAMP)
 
-install: $(STAMP)
+install: $(STAMP) system-deps
+
+# System packages the tests run for real: mosquitto (the MQTT alert tests start a broker on
+# 127.0.0.1). Installed with apt-get when missing and running as root (CI: a fresh Debian);
+# otherwise the command to run is printed and those tests skip.
+system-deps:
+	@missing=""; \
+	command -v mosquitto >/dev/null 2>&1 || [ -x /usr/sbin/mosquitto ] || missing="$$missing mosquitto"; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "installing$$missing (apt-get)"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq$$missing >/dev/null; \
+	  else \
+	    echo "missing system packages:$$missing (sudo apt-get install -y$$missing); their tests skip" >&2; \
+	  fi; \
+	fi
 
 demo: $(STAMP)
 	$(BIN)/emfall demo --out out/demo
@@ -31,7 +46,7 @@ typecheck: $(STAMP)
 imports: $(STAMP)
 	$(BIN)/lint-imports
 
-pytest: $(STAMP)
+pytest: $(STAMP) system-deps
 	$(BIN)/python -m pytest -q
 
 # The whole test suite: formatting, lint, strict typing, layer contracts, tests.

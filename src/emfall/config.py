@@ -27,6 +27,7 @@ from emfall.errors import ConfigError
 
 __all__ = [
     "AlarmConfig",
+    "AlertsConfig",
     "ControlConfig",
     "EmfallConfig",
     "FeatureConfig",
@@ -36,6 +37,7 @@ __all__ = [
     "PerceptionConfig",
     "RadarConfig",
     "RuleConfig",
+    "RuntimeConfig",
     "SerialConfig",
     "SimConfig",
     "SimRadarConfig",
@@ -840,6 +842,130 @@ class ControlConfig:
             )
 
 
+# --------------------------------------------------------------------------- runtime
+
+
+@dataclass(frozen=True, slots=True)
+class RuntimeConfig:
+    """``emfall run``: where frames come from, where alerts go, what listens (``emfall.runtime``).
+
+    The command-line flags of ``emfall run`` override these keys one for one.
+    """
+
+    #: ``serial:/dev/ttyUSB0`` (CLI port; data port ``serial:CLI,DATA``), ``sim:S1`` … ``sim:S8``
+    #: or ``sim:demo``, or ``replay:FILE`` (MCAP, TI UART bytes, gtrack CSV).
+    source: str = "sim:S5"
+    #: ``none`` (fixed radar), ``sim`` (the simulated robot follows the person; sim sources
+    #: only) or ``dds`` (a ROS 2 robot over DDS: /odom in, /cmd_vel out).
+    robot: Literal["none", "sim", "dds"] = "none"
+    #: Seed of the simulated source.
+    seed: int = 0
+    #: Stop after this many seconds of source time; 0 = until the source ends or a signal.
+    duration_s: float = 0.0
+    #: Replay / simulation speed: 1 = real time, 2 = twice as fast, 0 = as fast as possible.
+    speed: float = 1.0
+    #: Length of each simulated scene (s); the simulator chains scenes (seed, seed+1, ...).
+    sim_scene_s: float = 120.0
+    #: Chance that the person falls in each simulated scene (``sim:demo`` always falls).
+    sim_fall_probability: float = 1.0
+    #: MQTT broker URL ``mqtt://HOST:PORT`` or ``mqtts://HOST:PORT`` (TLS); "" = no MQTT.
+    mqtt: str = ""
+    #: Webhook URL receiving each alert as an HTTP POST (JSON); "" = none.
+    webhook: str = ""
+    #: Site (home, care provider's client) and device (robot, room) ids in the MQTT topics
+    #: ``emfall/<site>/<device>/...`` and in every alert. Letters, digits, ``-`` and ``_``.
+    site: str = "home"
+    device: str = "robot1"
+    #: The SQLite alert outbox (written before any delivery; survives restarts).
+    outbox: str = "emfall-outbox.sqlite"
+    #: Frames waiting for the pipeline beyond this many are dropped (oldest first) and
+    #: counted: the latency stays bounded when the pipeline falls behind.
+    max_queue_frames: int = 36
+    #: Period of the status line (frames/s, tracks, last event) on a terminal (s).
+    status_period_s: float = 1.0
+    #: The caregivers' web page: address and port (0 = off). Bound beyond 127.0.0.1 it
+    #: requires the token in the environment variable ``web_token_env``.
+    web_host: str = "127.0.0.1"
+    web_port: int = 8765
+    web_token_env: str = "EMFALL_WEB_TOKEN"
+    #: Foxglove WebSocket live view: address and port (0 = off); the same token rule as the
+    #: web page (``foxglove_token_env``).
+    foxglove_host: str = "127.0.0.1"
+    foxglove_port: int = 0
+    foxglove_token_env: str = "EMFALL_FOXGLOVE_TOKEN"
+    #: Publish /emfall/points, /emfall/tracks, /emfall/events, /emfall/alerts over DDS.
+    dds: bool = False
+    #: DDS domain id (ROS_DOMAIN_ID).
+    dds_domain: int = 0
+
+    def __post_init__(self) -> None:
+        import re
+
+        for key in ("site", "device"):
+            value = getattr(self, key)
+            if not re.fullmatch(r"[A-Za-z0-9_-]{1,64}", value):
+                raise _FieldError(
+                    key,
+                    f"must be 1-64 letters, digits, '-' or '_' (an MQTT topic level); "
+                    f"got {value!r}",
+                )
+        if not self.source.startswith(("serial:", "sim:", "replay:")):
+            raise _FieldError(
+                "source", f"must start with serial:, sim: or replay:; got {self.source!r}"
+            )
+        if self.mqtt and not self.mqtt.startswith(("mqtt://", "mqtts://")):
+            raise _FieldError(
+                "mqtt", f"must be mqtt://HOST:PORT or mqtts://HOST:PORT; got {self.mqtt!r}"
+            )
+        if self.webhook and not self.webhook.startswith(("http://", "https://")):
+            raise _FieldError(
+                "webhook", f"must be an http:// or https:// URL; got {self.webhook!r}"
+            )
+        _in_range("duration_s", self.duration_s, 0.0, 1e9)
+        _in_range("speed", self.speed, 0.0, 1000.0)
+        _in_range("sim_scene_s", self.sim_scene_s, 10.0, 3600.0)
+        _in_range("sim_fall_probability", self.sim_fall_probability, 0.0, 1.0)
+        _in_range("max_queue_frames", self.max_queue_frames, 1, 100000)
+        _in_range("status_period_s", self.status_period_s, 0.05, 3600.0)
+        for key in ("web_port", "foxglove_port"):
+            _in_range(key, getattr(self, key), 0, 65535)
+        _in_range("dds_domain", self.dds_domain, 0, 232)
+
+
+@dataclass(frozen=True, slots=True)
+class AlertsConfig:
+    """Alert delivery (``emfall.actions``): outbox retries, MQTT, webhook, console.
+
+    Secrets never sit in the config: passwords and the webhook key are read from the
+    environment variables named here.
+    """
+
+    #: Print each alert on the console (stdout), a local path besides the network sinks.
+    console: bool = True
+    #: First retry delay after a failed delivery (s); doubles per failure up to retry_max_s.
+    retry_initial_s: float = 1.0
+    retry_max_s: float = 60.0
+    #: A delivery not acknowledged within this long (MQTT PUBACK, HTTP answer) failed (s).
+    deliver_timeout_s: float = 5.0
+    #: MQTT: QoS of alerts and events (1 = at least once), user name ("" = anonymous), the
+    #: environment variable holding the password, the CA file for mqtts:// ("" = system CAs),
+    #: and the keepalive (s).
+    mqtt_qos: int = 1
+    mqtt_username: str = ""
+    mqtt_password_env: str = "EMFALL_MQTT_PASSWORD"
+    mqtt_tls_ca: str = ""
+    mqtt_keepalive_s: float = 30.0
+    #: Environment variable holding the webhook's HMAC-SHA256 key ("" in it = unsigned).
+    webhook_secret_env: str = "EMFALL_WEBHOOK_SECRET"
+
+    def __post_init__(self) -> None:
+        _in_range("retry_initial_s", self.retry_initial_s, 0.01, 3600.0)
+        _in_range("retry_max_s", self.retry_max_s, self.retry_initial_s, 86400.0)
+        _in_range("deliver_timeout_s", self.deliver_timeout_s, 0.1, 600.0)
+        _in_range("mqtt_qos", self.mqtt_qos, 0, 2)
+        _in_range("mqtt_keepalive_s", self.mqtt_keepalive_s, 5.0, 3600.0)
+
+
 # --------------------------------------------------------------------------- root
 
 
@@ -853,6 +979,8 @@ class EmfallConfig:
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
     inference: InferenceConfig = field(default_factory=InferenceConfig)
+    runtime: RuntimeConfig = field(default_factory=RuntimeConfig)
+    alerts: AlertsConfig = field(default_factory=AlertsConfig)
 
 
 # --------------------------------------------------------------------------- loading

@@ -10,10 +10,12 @@ from __future__ import annotations
 __all__ = [
     "ConfigError",
     "DatasetError",
+    "DeliveryError",
     "DeviceNotConnectedError",
     "EmfallError",
     "FileFormatError",
     "FrameDecodeError",
+    "OutboxError",
     "RadarConfigError",
     "RadarPortError",
     "RecordingError",
@@ -67,3 +69,11 @@ class RadarPortError(EmfallError, OSError):
 
 class RecordingError(EmfallError, OSError):
     """A recording file cannot be created or written (missing folder, permission, disk full)."""
+
+
+class DeliveryError(EmfallError, ConnectionError):
+    """An alert sink could not deliver (broker down, HTTP error, timeout); it is retried."""
+
+
+class OutboxError(EmfallError, OSError):
+    """The alert outbox file cannot be opened or written."""

@@ -1,0 +1,96 @@
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from emfall.actions import AlertDispatcher, AlertOutbox, ConsoleAlertSink, retry_delay_s
+from emfall.errors import DeliveryError
+
+
+class FlakySink:
+    """Fails while ``down`` is set; records what it delivered."""
+
+    def __init__(self, name: str = "flaky") -> None:
+        self.name = name
+        self.down = threading.Event()
+        self.got: list[str] = []
+        self.attempts = 0
+
+    def deliver(self, payload: dict[str, Any]) -> None:
+        self.attempts += 1
+        if self.down.is_set():
+            raise DeliveryError("down")
+        self.got.append(str(payload["alert_id"]))
+
+    def publish_event(self, event: dict[str, Any]) -> None: ...
+
+    def publish_status(self, status: dict[str, Any]) -> None: ...
+
+    def close(self) -> None: ...
+
+
+def _p(i: int) -> dict[str, Any]:
+    return {"alert_id": f"id{i}", "kind": "alert", "message": f"m{i}"}
+
+
+def test_retry_delay_doubles_and_caps() -> None:
+    assert [retry_delay_s(n, 0.5, 3.0) for n in (1, 2, 3, 4, 10)] == [0.5, 1.0, 2.0, 3.0, 3.0]
+
+
+def test_outage_keeps_order_and_loses_nothing(tmp_path: Path) -> None:
+    box = AlertOutbox(tmp_path / "o.sqlite")
+    sink = FlakySink()
+    d = AlertDispatcher(box, [sink], retry_initial_s=0.05, retry_max_s=0.2)
+    d.start()
+    d.submit(_p(0))
+    assert d.flush(5.0)
+    sink.down.set()
+    for i in range(1, 6):
+        d.submit(_p(i))
+    time.sleep(0.4)
+    assert sink.got == ["id0"]
+    assert d.pending() == 5
+    assert sink.attempts >= 3  # retried while down, with backoff
+    sink.down.clear()
+    assert d.flush(5.0)
+    assert sink.got == [f"id{i}" for i in range(6)]
+    assert d.close() == 0
+    box.close()
+
+
+def test_a_failing_sink_does_not_hold_the_others(tmp_path: Path) -> None:
+    box = AlertOutbox(tmp_path / "o.sqlite")
+    bad, good = FlakySink("bad"), FlakySink("good")
+    bad.down.set()
+    d = AlertDispatcher(box, [bad, good], retry_initial_s=0.05, retry_max_s=0.1)
+    d.start()
+    for i in range(3):
+        d.submit(_p(i))
+    deadline = time.monotonic() + 5
+    while len(good.got) < 3 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert good.got == ["id0", "id1", "id2"]
+    assert box.count_pending("bad") == 3
+    assert d.close() == 3  # kept in the outbox for the next run
+    restarted = AlertDispatcher(AlertOutbox(tmp_path / "o.sqlite"), [FlakySink("bad")])
+    restarted.start()
+    assert restarted.flush(5.0)
+    assert restarted.sinks[0].got == ["id0", "id1", "id2"]  # type: ignore[attr-defined]
+    restarted.close()
+
+
+def test_console_sink_prints_one_line(tmp_path: Path) -> None:
+    import io
+
+    out = io.StringIO()
+    box = AlertOutbox(":memory:")
+    d = AlertDispatcher(box, [ConsoleAlertSink(out)])
+    d.start()
+    d.submit({**_p(7), "site": "home", "device": "r1", "time": "t", "track_id": 3})
+    assert d.flush(5.0)
+    d.close()
+    assert out.getvalue().count("\n") == 1
+    assert "ALERT ALERT [home/r1]" in out.getvalue()
+    assert "id id7" in out.getvalue()
