@@ -175,14 +175,19 @@ def struct_peer_decode(data: bytes) -> int:
 
 
 def measure(fn: Callable[[], int], seconds: float) -> tuple[float, int]:
-    """Best-of-repeats seconds per call and the frame count it returned."""
+    """Best-of-repeats CPU seconds per call and the frame count it returned.
+
+    CPU time of this (single-threaded) process, not wall time: on a shared machine the
+    wall clock also counts the time other processes held the core, which moved the
+    FrameStream / peer ratio by up to 2x between runs.
+    """
     count = fn()  # warm up
     best = math.inf
     deadline = time.perf_counter() + seconds
     while True:
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
         if time.perf_counter() > deadline:
             return best, count
 

@@ -187,28 +187,16 @@ class RadarFrame:
         return replace(self, points=points)
 
 
-#: The slot descriptors of ``RadarFrame``, for :func:`_trusted_radar_frame`.
-_FRAME_SLOTS: dict[str, Any] = {name: vars(RadarFrame)[name] for name in RadarFrame.__slots__}
-_set_frame_number = _FRAME_SLOTS["frame_number"].__set__
-_set_timestamp_s = _FRAME_SLOTS["timestamp_s"].__set__
-_set_points = _FRAME_SLOTS["points"].__set__
-_set_tracks = _FRAME_SLOTS["tracks"].__set__
-_set_heights = _FRAME_SLOTS["heights"].__set__
-_set_presence = _FRAME_SLOTS["presence"].__set__
-_set_frame_period_s = _FRAME_SLOTS["frame_period_s"].__set__
-_set_target_index = _FRAME_SLOTS["target_index"].__set__
-_set_platform = _FRAME_SLOTS["platform"].__set__
-_set_version = _FRAME_SLOTS["version"].__set__
-_set_tlv_types = _FRAME_SLOTS["tlv_types"].__set__
-_set_range_profile = _FRAME_SLOTS["range_profile"].__set__
-_set_noise_profile = _FRAME_SLOTS["noise_profile"].__set__
-_set_stats = _FRAME_SLOTS["stats"].__set__
-_set_temperature = _FRAME_SLOTS["temperature"].__set__
-_set_time_cpu_cycles = _FRAME_SLOTS["time_cpu_cycles"].__set__
-_set_subframe_number = _FRAME_SLOTS["subframe_number"].__set__
-_set_unknown_tlvs = _FRAME_SLOTS["unknown_tlvs"].__set__
-if len(_FRAME_SLOTS) != 18:  # a new RadarFrame field must be set below as well
-    raise TypeError(f"_trusted_radar_frame sets 18 RadarFrame fields; got {list(_FRAME_SLOTS)}")
+class _RadarFrameSlots:
+    """The slot layout of ``RadarFrame`` without its frozen ``__setattr__``.
+
+    :func:`_trusted_radar_frame` fills one with plain attribute stores (which CPython
+    specialises; the frozen class's slot descriptors cost about 3x as much) and then turns
+    it into a ``RadarFrame`` by ``__class__`` assignment, which Python allows between classes
+    of identical slot layout.
+    """
+
+    __slots__ = RadarFrame.__slots__
 
 
 def _trusted_radar_frame(
@@ -239,26 +227,32 @@ def _trusted_radar_frame(
     ``target_index``, and every array already read-only. Arguments are positional, in field
     order.
     """
-    frame: RadarFrame = object.__new__(RadarFrame)
-    _set_frame_number(frame, frame_number)
-    _set_timestamp_s(frame, timestamp_s)
-    _set_points(frame, points)
-    _set_tracks(frame, tracks)
-    _set_heights(frame, heights)
-    _set_presence(frame, presence)
-    _set_frame_period_s(frame, frame_period_s)
-    _set_target_index(frame, target_index)
-    _set_platform(frame, platform)
-    _set_version(frame, version)
-    _set_tlv_types(frame, tlv_types)
-    _set_range_profile(frame, range_profile)
-    _set_noise_profile(frame, noise_profile)
-    _set_stats(frame, stats)
-    _set_temperature(frame, temperature)
-    _set_time_cpu_cycles(frame, time_cpu_cycles)
-    _set_subframe_number(frame, subframe_number)
-    _set_unknown_tlvs(frame, unknown_tlvs)
-    return frame
+    frame: Any = _RadarFrameSlots()
+    frame.frame_number = frame_number
+    frame.timestamp_s = timestamp_s
+    frame.points = points
+    frame.tracks = tracks
+    frame.heights = heights
+    frame.presence = presence
+    frame.frame_period_s = frame_period_s
+    frame.target_index = target_index
+    frame.platform = platform
+    frame.version = version
+    frame.tlv_types = tlv_types
+    frame.range_profile = range_profile
+    frame.noise_profile = noise_profile
+    frame.stats = stats
+    frame.temperature = temperature
+    frame.time_cpu_cycles = time_cpu_cycles
+    frame.subframe_number = subframe_number
+    frame.unknown_tlvs = unknown_tlvs
+    frame.__class__ = RadarFrame
+    result: RadarFrame = frame
+    return result
+
+
+if len(RadarFrame.__slots__) != 18:  # a new RadarFrame field must be set above as well
+    raise TypeError(f"_trusted_radar_frame sets 18 RadarFrame fields; got {RadarFrame.__slots__}")
 
 
 @dataclass(frozen=True, slots=True, eq=False)

@@ -24,14 +24,17 @@ Out-of-box streams (TLV 1 / 7) are released at once. Labels are attached only wh
 are consecutive and the label count equals the point count; otherwise ``index_mismatches``
 is incremented and the points stay unlabelled.
 
-Speed: the frames completed by one ``feed`` call are validated one by one (one pass over
-header and TLV table, :func:`~emfall.io.ti.validate.scan_sdk_frame`; the full reference
-checks run only to name the error of a bad frame), then their points (with the TLV 1011
-labels) and TLV 1010 targets are decoded together in one vectorised pass
-(:mod:`emfall.io.ti.batch`); each frame's points and tracks are read-only slices of the shared
-result, its heights, target index and profiles read-only views into its own bytes. Feeding
-big chunks (file replay) is therefore much faster per byte than feeding serial-sized reads
-(``benchmarks/io.py``).
+Speed: when a ``feed`` leaves at least ``bulk_min_bytes`` from a frame's start, the run of
+clean SDK 3.x frames there (each followed directly by the next magic word) is checked and
+decoded as arrays (:mod:`emfall.io.ti.bulk`: all headers at once, the TLV tables column by
+column, one gather per payload type). Everything else — garbage, frames cut short, legacy
+and xWR1443 frames, the last frames of a feed — goes frame by frame: one pass over header
+and TLV table (:func:`~emfall.io.ti.validate.scan_sdk_frame`; the full reference checks run
+only to name the error of a bad frame), then the points (with the TLV 1011 labels) and TLV
+1010 targets of the feed's frames in one vectorised pass (:mod:`emfall.io.ti.batch`). Both
+paths give the same frames and counters. Each frame's arrays are read-only slices of shared
+results or views into its own bytes. Feeding big chunks (file replay) is therefore much
+faster per byte than feeding serial-sized reads (``benchmarks/io.py``).
 
 Timestamps: with ``clock`` each frame gets ``clock()`` at the moment its last byte arrived;
 with ``frame_period_s`` (and no clock) frame k gets ``start_s + period × (frame-number steps)``
@@ -48,6 +51,7 @@ from typing import Final
 from emfall.errors import FrameDecodeError
 from emfall.io.ti import wire
 from emfall.io.ti.batch import Item, attach_labels, build_frames, track_ids
+from emfall.io.ti.bulk import ChunkIndex, Run, decode_run
 from emfall.io.ti.decode import Layout
 from emfall.io.ti.legacy import decode_legacy_frame
 from emfall.io.ti.validate import (
@@ -69,6 +73,8 @@ _NO_HEADER: Final = (0, 0, 0, 0, 0, 0, 0, 0)
 _MAGIC_LEN: Final = len(wire.MAGIC)
 _LEGACY_SIZE: Final = wire.LEGACY_HEADER_SIZE
 _OOB_TLVS: Final = frozenset({wire.TLV_DETECTED_POINTS, wire.TLV_SIDE_INFO})
+#: Bytes from a frame start a feed must leave for the bulk path (about 10 small frames).
+_BULK_MIN_BYTES: Final[int] = 2048
 
 
 _TRACKING: Final = 1
@@ -117,6 +123,10 @@ class FrameStream:
     attach_target_index
         Copy TLV 1011 labels into the previous frame's ``track_id`` (one frame latency on
         people-tracking streams). ``False`` releases every frame at once.
+    bulk_min_bytes
+        Decode runs of clean frames as arrays when a feed leaves at least this many bytes
+        from a frame's start; ``None`` decodes frame by frame only (same results, slower on
+        big feeds).
 
     Attributes
     ----------
@@ -143,6 +153,7 @@ class FrameStream:
         start_s: float = 0.0,
         max_frame_bytes: int = wire.MAX_FRAME_BYTES,
         attach_target_index: bool = True,
+        bulk_min_bytes: int | None = _BULK_MIN_BYTES,
     ) -> None:
         if max_frame_bytes < 64:
             raise ValueError(f"max_frame_bytes must be >= 64; got {max_frame_bytes}")
@@ -153,6 +164,12 @@ class FrameStream:
         self._frame_period_s = frame_period_s
         self._max = max_frame_bytes
         self._attach = attach_target_index
+        self._bulk_min = bulk_min_bytes if layout in ("auto", "sdk") else None
+        #: After a run attempt that decoded nothing, frames to take one by one before the
+        #: next attempt (doubling up to 64): a stream the bulk path cannot take (legacy)
+        #: pays for an attempt only now and then.
+        self._bulk_wait = 0
+        self._bulk_backoff = 1
         self._buf = bytearray()
         self._cursor: PartialCursor = {}
         self._scanned = 0
@@ -183,7 +200,7 @@ class FrameStream:
         """Add bytes; return the frames they complete, in stream order. Never raises on data."""
         buf = self._buf
         buf += chunk
-        items: list[Item] = []
+        items: list[Item | Run] = []
         # ``view`` is released before ``buf`` is resized (an exported buffer cannot be).
         with memoryview(buf) as view:
             pos = self._find_frames(buf, view, items)
@@ -194,7 +211,7 @@ class FrameStream:
         return out
 
     def _find_frames(
-        self, buf: bytearray, view: memoryview, items: list[Item], *, final: bool = False
+        self, buf: bytearray, view: memoryview, items: list[Item | Run], *, final: bool = False
     ) -> int:
         """Validate the complete frames in ``buf`` into ``items``; return where to cut.
 
@@ -209,6 +226,10 @@ class FrameStream:
         # how far the magic search and the TLV check got. Linear time in small feeds.
         cursor, scanned = self._cursor, self._scanned
         self._cursor, self._scanned = {}, 0
+        decoded = 0
+        bulk_min = self._bulk_min
+        bulk_ready = bulk_min is not None and not self._bulk_wait
+        index: ChunkIndex | None = None
         while True:
             start = buf.find(_MAGIC, pos)
             if start < 0:
@@ -220,6 +241,32 @@ class FrameStream:
             pos = start
             if n - start < 16:
                 break
+            if bulk_ready and bulk_min is not None and n - start >= bulk_min:
+                bulk_ready = False  # again after a frame the per-frame path took
+                if index is None:
+                    index = ChunkIndex(view.tobytes())
+                run = decode_run(
+                    index,
+                    start,
+                    max_frame_bytes=max_bytes,
+                    layouts=self._layouts if self._layout == "auto" else None,
+                    last_frame_number=self._last_frame_number,
+                    steps=self._steps,
+                    clock=self._clock,
+                    frame_period_s=self._frame_period_s,
+                    start_s=self._start_s,
+                    attach=self._attach,
+                )
+                if run is not None:
+                    self._bulk_backoff = 1
+                    self._steps = run.steps
+                    self._last_frame_number = run.frame_number
+                    items.append(run)
+                    decoded += len(run.frames)
+                    pos = run.end
+                    continue
+                self._bulk_wait = self._bulk_backoff
+                self._bulk_backoff = min(2 * self._bulk_backoff, 64)
             total = _U32.unpack_from(buf, start + 12)[0]
             if total < _MIN_FRAME_BYTES or total > max_bytes:
                 self._reject(
@@ -275,10 +322,15 @@ class FrameStream:
             self._steps = item.steps
             self._last_frame_number = item.frame_number
             items.append(item)
+            decoded += 1
+            if self._bulk_wait:
+                self._bulk_wait -= 1
+            else:
+                bulk_ready = bulk_min is not None
             # Cut short in its padding only: the frame is whole; resume at the next one.
             pos = end if inner < 0 else inner
         self.bytes_dropped += dropped
-        self.frames_decoded += len(items)
+        self.frames_decoded += decoded
         return pos
 
     def flush(self) -> list[RadarFrame]:
@@ -290,7 +342,7 @@ class FrameStream:
         frames yet.
         """
         buf = self._buf
-        items: list[Item] = []
+        items: list[Item | Run] = []
         with memoryview(buf) as view:
             pos = self._find_frames(buf, view, items, final=True)
         del buf[:pos]
@@ -366,25 +418,75 @@ class FrameStream:
         item.frame = decode_legacy_frame(data, timestamp_s=t, frame_period_s=self._frame_period_s)
         return item
 
-    def _build(self, items: list[Item], out: list[RadarFrame]) -> None:
-        """Decode a feed's frames together (one vectorised pass over all their points) and
-        release them into ``out``."""
+    def _build(self, items: list[Item | Run], out: list[RadarFrame]) -> None:
+        """Decode a feed's frames (the per-frame ones together, in one vectorised pass; the
+        bulk runs are decoded already) and release them into ``out``."""
+        frames: list[RadarFrame] = []
+        legacy: list[bool] = []
+        #: per frame: its TLV 1011 was dealt with (the frame before it labelled or not)
+        done: list[bool] = []
+        segment: list[Item] = []
+        #: flat index of the first frame -> end of a run whose frames are all tracking ones
+        tracking_runs: dict[int, int] = {}
+        for entry in [*items, None]:
+            if isinstance(entry, Item):
+                segment.append(entry)
+                continue
+            if segment:
+                if self._attach:
+                    labelled, mismatches = attach_labels(segment)
+                    self.index_mismatches += mismatches
+                else:
+                    labelled = [False] * len(segment)
+                built, skipped = build_frames(segment, self._frame_period_s)
+                self.tlvs_skipped += skipped
+                frames += built
+                legacy += [item.layout == "legacy" for item in segment]
+                done += labelled
+                segment = []
+            if entry is not None:
+                if frames and self._attach and not legacy[-1]:
+                    # the SDK frame before the run takes the run's first TLV 1011
+                    frames[-1] = self._label(frames[-1], entry.frames[0])
+                    head = [True]
+                else:
+                    head = [False]
+                self.tlvs_skipped += entry.skipped
+                self.index_mismatches += entry.mismatches
+                kinds = {_STREAM_KIND.get(t) or _stream_kind(t) for t in entry.tlv_tables}
+                if kinds == {_TRACKING}:
+                    tracking_runs[len(frames)] = len(frames) + len(entry.frames)
+                frames += entry.frames
+                legacy += [False] * len(entry.frames)
+                done += head + [True] * (len(entry.frames) - 1)
         if not self._attach:
-            frames, skipped = build_frames(items, self._frame_period_s)
-            self.tlvs_skipped += skipped
             out += frames
             return
-        labelled, mismatches = attach_labels(items)
-        self.index_mismatches += mismatches
-        frames, skipped = build_frames(items, self._frame_period_s)
-        self.tlvs_skipped += skipped
+        for k in range(1, len(frames)):
+            # an SDK frame after a run takes its TLV 1011 to the run's last frame
+            if not done[k] and not legacy[k] and not legacy[k - 1]:
+                frames[k - 1] = self._label(frames[k - 1], frames[k])
+                done[k] = True
         # People-tracking frames wait for the next frame's TLV 1011; others go out at once.
         held = self._held
         tracking = self._tracking
-        for frame, item, done in zip(frames, items, labelled, strict=True):
+        k = 0
+        while k < len(frames):
+            frame, is_legacy, is_done = frames[k], legacy[k], done[k]
+            end = tracking_runs.get(k)
+            if end is not None:
+                # a run of tracking frames whose labels are attached: each waits for the next
+                if held is not None:
+                    out.append(held if is_done else self._label(held, frame))
+                out += frames[k : end - 1]
+                held = frames[end - 1]
+                tracking = True
+                k = end
+                continue
+            k += 1
             types = frame.tlv_types
             kind = _STREAM_KIND.get(types) or _stream_kind(types)
-            if kind == _TRACKING or item.layout == "legacy":
+            if kind == _TRACKING or is_legacy:
                 tracking = True
             elif kind == _OOB:
                 tracking = False
@@ -395,7 +497,7 @@ class FrameStream:
                 out.append(frame)
                 continue
             if held is not None:
-                out.append(held if done else self._label(held, frame))
+                out.append(held if is_done else self._label(held, frame))
             held = frame
         self._held = held
         self._tracking = tracking

@@ -18,6 +18,7 @@ from emfall.io.ti import wire
 from emfall.types import HEIGHT_DTYPE
 
 __all__ = [
+    "SIZE_RULES",
     "Found",
     "Header",
     "PartialCursor",
@@ -56,7 +57,7 @@ _ROW_SIZES: Final = {
 #: length is valid iff ``length >= lo`` and ``(length - lo) % step == 0``. A step beyond any
 #: uint32 length makes a fixed size.
 _FIXED_STEP: Final[int] = 1 << 33
-_SIZE_RULES: Final[dict[int, tuple[int, int]]] = {
+SIZE_RULES: Final[dict[int, tuple[int, int]]] = {
     wire.TLV_COMPRESSED_POINTS: (20, 8),
     wire.TLV_RANGE_PROFILE: (0, 2),
     wire.TLV_NOISE_PROFILE: (0, 2),
@@ -329,7 +330,7 @@ def _scan_tlvs(data: bytes, pos: int, num_tlvs: int, total: int) -> Found | None
     if pos + 8 * num_tlvs > total:  # 8-byte TLV headers
         return None
     found: Found = {}
-    rules = _SIZE_RULES
+    rules = SIZE_RULES
     unpack = _TLV.unpack_from
     try:
         for _ in range(num_tlvs):
