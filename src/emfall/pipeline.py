@@ -7,6 +7,11 @@ Stages run in order; each is timed into ``StepResult.timing_s`` under its name, 
    compensation, clustering, EKF tracks, ghost (eq. 5) and non-human filters → ``tracks``.
 2. ``inference`` — the fall stage: consumes the tracks, produces ``events``. The place to
    add it is marked ``FALL STAGE`` below (one call, one timing entry).
+3. ``decision`` — :class:`emfall.decision.DecisionStage` (paper §III-D): the structured state
+   of the tracks, the events and the latest planner outputs (:meth:`Pipeline.set_plan`) →
+   ``decisions``. Every ``FallEvent`` yields exactly one ``alert`` (``long_lie``:
+   ``escalate``) with the event's stable ``alert_id``, decided by the deterministic rule
+   policy; an optional LLM never delays it (docs/decision.md). Marked ``DECISION STAGE``.
 
 ``robot_state=None`` on every call means a fixed radar: the world frame is the floor under
 the mount (``[radar.mount]``), z up. Once a robot state has been given, a later ``None`` is a
@@ -25,9 +30,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from emfall.config import EmfallConfig
+from emfall.decision import DecisionStage, PlanState, emergency_actions
 from emfall.inference import FallDetector
 from emfall.perception import PerceptionStage
-from emfall.types import FallEvent, RadarFrame, RobotState, StepResult, Track
+from emfall.types import Action, FallEvent, RadarFrame, RobotState, StepResult, Track
 
 __all__ = ["Pipeline"]
 
@@ -53,6 +59,10 @@ class Pipeline:
         self.fall: FallDetector | None = (
             FallDetector.from_config(config.inference) if config.inference.enabled else None
         )
+        # DECISION STAGE (construction): off with [decision] enabled = false.
+        self.decision: DecisionStage | None = (
+            DecisionStage(config.decision) if config.decision.enabled else None
+        )
 
     @classmethod
     def from_config(
@@ -70,10 +80,18 @@ class Pipeline:
         # FALL STAGE (reset)
         if self.fall is not None:
             self.fall.reset()
+        # DECISION STAGE (reset)
+        if self.decision is not None:
+            self.decision.reset()
 
     def add_odometry(self, state: RobotState) -> None:
         """Feed odometry at its own rate (interpolated to each frame's timestamp)."""
         self.perception.add_odometry(state)
+
+    def set_plan(self, plan: PlanState | None) -> None:
+        """The latest planner outputs for the decision stage (``None``: no planner runs)."""
+        if self.decision is not None:
+            self.decision.set_plan(plan)
 
     @property
     def health(self) -> dict[str, float]:
@@ -100,5 +118,21 @@ class Pipeline:
                 self.perception.health.errors += 1
                 log.exception("inference failed on frame %s", getattr(frame, "frame_number", "?"))
         t2 = time.perf_counter()
-        timing = {"perception": t1 - t0, "inference": t2 - t1, "total": t2 - t0}
-        return StepResult(tracks=tracks, events=events, timing_s=timing)
+        decisions: tuple[Action, ...] = ()
+        # DECISION STAGE (per frame): the rule path never waits on anything
+        if self.decision is not None:
+            t_frame = float(frame.timestamp_s)
+            try:
+                decisions = self.decision.step(t_frame, tracks, events, robot_state)
+            except Exception:  # the second path: a fall is never lost to a decision bug
+                self.perception.health.errors += 1
+                log.exception("decision failed on frame %s", getattr(frame, "frame_number", "?"))
+                decisions = emergency_actions(events, t_frame, self.config.decision.alert_id_prefix)
+        t3 = time.perf_counter()
+        timing = {
+            "perception": t1 - t0,
+            "inference": t2 - t1,
+            "decision": t3 - t2,
+            "total": t3 - t0,
+        }
+        return StepResult(tracks=tracks, events=events, decisions=decisions, timing_s=timing)
