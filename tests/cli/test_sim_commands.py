@@ -166,6 +166,16 @@ CALIBRATION_PASSING = Path(__file__).with_name("calibration_passing.txt")
 
 
 @pytest.mark.slow
+def test_sim_drop_study_reports_the_falls_by_set_up(capsys: pytest.CaptureFixture[str]) -> None:
+    assert run_cli(["sim", "drop-study", "--per-class", "1", "--setups", "fixed", "--rows"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["all"]["n"] == len([r for r in data["rows"] if r["drop_m"] is not None]) <= 3
+    for row in data["rows"]:
+        assert row["platform"] == "fixed"
+        assert 1.2 <= row["height_m"] <= 2.2
+        assert row["module"] in ("isk", "aop")
+
+
 def test_sim_calibrate_quick_json_has_every_check(capsys: pytest.CaptureFixture[str]) -> None:
     # Structure, and no regression: every check of calibration_passing.txt still passes.
     code = run_cli(["sim", "calibrate", "--quick", "--json"])
@@ -262,6 +272,11 @@ def test_sim_calibrate_quick_json_has_every_check(capsys: pytest.CaptureFixture[
             r"cannot create .*c.json: its folder .*file.txt is a file",
         ),
         (["dataset", "make", "--out", "{tmp}/file.txt/d"], r"--out folder: .*file.txt is a file"),
+        (
+            ["dataset", "make", "--out", "{tmp}/d", "--modules", "ods"],
+            r"set-up mix modules must be some of isk, aop; got ods",
+        ),
+        (["sim", "drop-study", "--per-class", "0"], r"--per-class must be >= 1; got 0"),
         (
             ["demo", "--out", "{tmp}/file.txt/demo", "--lie", "1"],
             r"cannot create output folder .*file.txt/demo",

@@ -307,6 +307,7 @@ def test_every_sequence_records_its_radar_setup_from_the_default_mix(
         assert lo <= setup["height_m"] <= hi
         assert 0.0 <= setup["tilt_deg"] <= 15.0
         assert setup["profile"] in ("3dpt", "minor_motion")
+        assert setup["module"] in ("isk", "aop")
         assert setup["frame_period_s"] == entry["frame_period_s"] in (0.055, 0.1)
         if setup["profile"] == "minor_motion":
             assert setup["frame_period_s"] == 0.1
@@ -326,6 +327,7 @@ def test_dataset_options_land_in_the_manifest(tmp_path: Path) -> None:
         tilt_deg=(12.0, 12.0),
         frame_periods_s=(0.1,),
         profiles=("minor_motion",),
+        modules=("aop",),
     )
     root = tmp_path / "mix"
     make_dataset(root, seed=3, per_class=1, workers=1, setups=mix)
@@ -341,10 +343,12 @@ def test_dataset_options_land_in_the_manifest(tmp_path: Path) -> None:
                 "tilt_deg": 12.0,
                 "frame_period_s": 0.1,
                 "profile": "minor_motion",
+                "module": "aop",
             }
         ]
         * 6
     )
+    assert manifest["generator"]["setup_mix"]["modules"] == ["aop"]
     # No mix: every sequence has the config's radar.
     plain = tmp_path / "plain"
     make_dataset(plain, seed=3, per_class=1, workers=1, setups=None)
@@ -354,6 +358,7 @@ def test_dataset_options_land_in_the_manifest(tmp_path: Path) -> None:
         assert e["setup"]["height_m"] == mount.height_m
         assert e["setup"]["tilt_deg"] == mount.elevation_tilt_deg
         assert e["setup"]["profile"] == "3dpt"
+        assert e["setup"]["module"] == "isk"
         assert e["frame_period_s"] == EmfallConfig().radar.frame_period_s
 
 
@@ -369,3 +374,20 @@ def test_fall_styles_include_controlled_and_against_furniture() -> None:
     slow = next(s for s in specs if s.fall_style == "controlled")
     _scene, meta = build_sequence(slow, EmfallConfig())
     assert 1.5 <= meta["fall"]["t_impact_s"] - meta["fall"]["t_drop_start_s"] <= 2.0
+
+
+def test_radar_module_sets_the_elevation_search() -> None:
+    from emfall.errors import ConfigError
+    from emfall.sim.scenes.setups import SetupMix, with_module
+
+    radar = EmfallConfig().sim.radar
+    assert with_module(radar, "isk") == radar
+    aop = with_module(radar, "aop")
+    assert aop.elevation_fov_deg > radar.elevation_fov_deg
+    assert aop.elevation_noise_deg < radar.elevation_noise_deg
+    with pytest.raises(ConfigError, match="radar module"):
+        with_module(radar, "ods")
+    with pytest.raises(ConfigError, match="modules"):
+        SetupMix(modules=("ods",))
+    draws = [SetupMix().draw(np.random.default_rng(i)).module for i in range(60)]
+    assert 15 <= draws.count("aop") <= 45

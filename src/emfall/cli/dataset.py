@@ -65,7 +65,8 @@ def register(sub: Any) -> argparse.ArgumentParser:
         "Each sequence draws its radar from a mix (recorded as 'setup' in the manifest). "
         "Default mix: robot-carried 60 %% (0.8-1.3 m) / fixed 40 %% (1.4-2.2 m), down-tilt "
         "0-15 deg, 3D People Tracking 75 %% (55 ms frames 70 %%, 100 ms 30 %%) / "
-        "minor-motion 25 %% (100 ms).",
+        "minor-motion 25 %% (100 ms); radar module IWR6843ISK 50 %% / AOP-style "
+        "wide-elevation 50 %%.",
     )
     su.add_argument(
         "--setups",
@@ -79,6 +80,11 @@ def register(sub: Any) -> argparse.ArgumentParser:
     su.add_argument("--tilt", default="0:15", help="down-tilts LO:HI deg (0:15)")
     su.add_argument("--frame-periods", default="0.055,0.1", help="frame periods, s")
     su.add_argument("--profiles", default="3dpt,minor_motion", help="firmware profiles")
+    su.add_argument(
+        "--modules",
+        default="isk,aop",
+        help="radar modules: isk (±20 deg elevation search), aop (wide elevation)",
+    )
     add_config_argument(mk)
     mk.set_defaults(func=run_make)
     st = actions.add_parser(
@@ -155,6 +161,7 @@ def _setup_mix(args: argparse.Namespace) -> Any:
         tilt_deg=_span("--tilt", args.tilt),
         frame_periods_s=periods,
         profiles=tuple(p.strip() for p in args.profiles.split(",") if p.strip()),
+        modules=tuple(m.strip() for m in args.modules.split(",") if m.strip()),
     )
 
 

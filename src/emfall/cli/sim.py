@@ -14,6 +14,7 @@ EXAMPLE = """examples:
   emfall sim calibrate --json > calibration.json
   emfall sim calibrate --quick --seed 3 --plot calibration.png
   emfall sim mount-study --plot docs/mount_study.png --out docs/mount_study.json
+  emfall sim drop-study --per-class 10 --setups mix
 
 Exit status (calibrate): 0 when every check is within its tolerance, 1 when any misses (the
 table marks them XX; docs/calibration.md lists the ones known to miss today), 2 on bad
@@ -24,7 +25,7 @@ arguments.
 def register(sub: Any) -> argparse.ArgumentParser:
     p: argparse.ArgumentParser = sub.add_parser(
         "sim",
-        help="simulator tools (calibrate, mount-study)",
+        help="simulator tools (calibrate, mount-study, drop-study)",
         description="Simulator tools.",
         epilog=EXAMPLE,
     )
@@ -63,7 +64,54 @@ def register(sub: Any) -> argparse.ArgumentParser:
     ms.add_argument("--plot", type=Path, help="also draw the plot as a PNG here")
     add_config_argument(ms)
     ms.set_defaults(func=run_mount_study)
+    ds = actions.add_parser(
+        "drop-study",
+        help="table H's largest 1-s drop on the falls of emfall dataset make",
+        description=(
+            "Simulate the fall sequences of `emfall dataset make` (nothing is written) and "
+            "print the largest 1-s drop of the 0.5-s smoothed mean point height (table H) "
+            "for all falls, those seen at 2-5 m, and by platform, radar module and firmware "
+            "profile, with the mean heights before and after the fall."
+        ),
+        epilog=EXAMPLE,
+    )
+    ds.add_argument("--seed", type=int, default=7, help="dataset seed (7)")
+    ds.add_argument("--per-class", type=int, default=10, help="sequences per class (10)")
+    ds.add_argument(
+        "--setups",
+        choices=("mix", "config", "fixed", "robot"),
+        default="mix",
+        help="mix (dataset default), config (the config's radar), fixed (fixed radars "
+        "1.2-2.2 m), robot (robot-carried only)",
+    )
+    ds.add_argument("--rows", action="store_true", help="also print one row per fall")
+    add_config_argument(ds)
+    ds.set_defaults(func=run_drop_study)
     return p
+
+
+def run_drop_study(args: argparse.Namespace) -> int:
+    from emfall.cli._common import fail, load_cli_config
+    from emfall.sim.calibration.dataset_drop import dataset_drop_study, summarise_drops
+    from emfall.sim.scenes.setups import DEFAULT_MIX, SetupMix
+
+    if args.per_class < 1:
+        return fail(f"sim drop-study --per-class must be >= 1; got {args.per_class}")
+    config = load_cli_config(args.config)
+    mixes = {
+        "mix": DEFAULT_MIX,
+        "config": None,
+        "fixed": SetupMix(platforms=("fixed",), fixed_height_m=(1.2, 2.2)),
+        "robot": SetupMix(platforms=("robot",)),
+    }
+    rows = dataset_drop_study(
+        config, seed=args.seed, per_class=args.per_class, setups=mixes[args.setups]
+    )
+    data: dict[str, Any] = {"setups": args.setups, "seed": args.seed, **summarise_drops(rows)}
+    if args.rows:
+        data["rows"] = rows
+    print(json.dumps(data, indent=1, default=lambda v: None))
+    return 0
 
 
 def run_mount_study(args: argparse.Namespace) -> int:

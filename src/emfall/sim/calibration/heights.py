@@ -8,6 +8,7 @@ top-of-body height (``measure_descent``, the ``E-truth`` rows).
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -21,6 +22,7 @@ from emfall.sim.people.falls import FallKind
 from emfall.sim.people.person import Person
 from emfall.sim.people.script import Script
 from emfall.sim.people.subject import Subject
+from emfall.sim.scenes.setups import with_module
 
 __all__ = ["descent_checks", "posture_checks"]
 
@@ -122,7 +124,14 @@ def descent_checks(
     seed: int,
     n_clips: int,
 ) -> None:
-    """Table E: drop and 10-90 % descent time, radar cloud and true top of body."""
+    """Table E: drop and 10-90 % descent time, radar cloud and true top of body.
+
+    Table E was recorded with an IWR6843AOP, so the radar rows are measured on the
+    AOP-style module (``emfall.sim.scenes.setups.RADAR_MODULES``) at the same stand.
+    """
+    config = dataclasses.replace(
+        config, sim=dataclasses.replace(config.sim, radar=with_module(config.sim.radar, "aop"))
+    )
     chair = hall.seat("chair")
     info: dict[str, Any] = {}
     fall_kinds: tuple[FallKind, ...] = ("forward", "backward", "sideways", "collapse")

@@ -28,7 +28,7 @@ from emfall.sim.people.subject import Subject
 from emfall.sim.robot.platform import Platform
 from emfall.sim.scenes.scenarios import SceneFamily, scene_family
 from emfall.sim.scenes.scene import Actor, Scene
-from emfall.sim.scenes.setups import RadarSetup
+from emfall.sim.scenes.setups import RadarSetup, with_module
 
 __all__ = [
     "EVENT_WINDOW_S",
@@ -389,7 +389,7 @@ def build_sequence(spec: SequenceSpec, config: EmfallConfig) -> tuple[Scene, dic
             y_m=mount.y_m,
         )
         frame_period_s = setup.frame_period_s
-        radar = radar.with_profile(setup.profile)
+        radar = with_module(radar.with_profile(setup.profile), setup.module)
     if spec.robot_motion == "parked" or (setup is not None and setup.platform == "fixed"):
         platform = Platform.fixed(mount, float(radar_xy[0]), float(radar_xy[1]), yaw)
     else:
@@ -431,6 +431,7 @@ def build_sequence(spec: SequenceSpec, config: EmfallConfig) -> tuple[Scene, dic
                 "tilt_deg": round(mount.elevation_tilt_deg, 2),
                 "frame_period_s": frame_period_s,
                 "profile": radar.profile,
+                "module": "isk" if setup is None else setup.module,
             },
             "occluder": family.occluder,
             "pet": family.pet if pet is not None else None,

@@ -13,23 +13,66 @@ The default mix (``DEFAULT_MIX``):
 - down-tilt: 0–15°, uniform;
 - firmware profile: 3D People Tracking 75 %, minor-motion (pose-and-fall style) 25 %;
 - frame period: minor-motion at 100 ms (TI's pose-and-fall firmware runs at 10 fps);
-  3D People Tracking at 55 ms (the ISK chirp, 70 %) or 100 ms (30 %).
+  3D People Tracking at 55 ms (the ISK chirp, 70 %) or 100 ms (30 %);
+- radar module: IWR6843ISK 50 %, IWR6843AOP-style wide-elevation module 50 %
+  (``RADAR_MODULES``).
+
+Why the module matters: the ISK has two elevation rows (≈ 57° elevation resolution) and
+3D People Tracking searches elevation only within ``fovCfg``'s ±20°, so the height of a
+person lying near a high, tilted radar is reported at the lower edge of that field of view
+(a person lying 2.1 m in front of a radar 2.2 m up and 9° down reads ≈ 0.9 m). The AOP's
+antenna-on-package array has the same aperture in elevation as in azimuth, and its
+people-tracking configurations search elevation over a wider field of view. Every real
+height statistic of calibration.md (tables D, E and H) comes from such wide-elevation
+radars (IWR6843AOP, IWRL6432); a training set made only of ISK clouds would teach a
+detector that a fallen person ends 0.4–0.9 m above the floor.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
 
+from emfall.config import SimRadarConfig
 from emfall.errors import ConfigError
 
-__all__ = ["DEFAULT_MIX", "PLATFORMS", "PROFILES", "RadarSetup", "SetupMix"]
+__all__ = [
+    "DEFAULT_MIX",
+    "MODULES",
+    "PLATFORMS",
+    "PROFILES",
+    "RADAR_MODULES",
+    "RadarSetup",
+    "SetupMix",
+    "with_module",
+]
 
 PlatformKind = Literal["robot", "fixed"]
 PLATFORMS: tuple[PlatformKind, ...] = ("robot", "fixed")
 PROFILES: tuple[str, ...] = ("3dpt", "minor_motion")
+MODULES: tuple[str, ...] = ("isk", "aop")
+
+#: ``sim.radar`` keys each radar module sets. ``"isk"``: the config's own values (the
+#: IWR6843ISK, two elevation rows, ±20° elevation search). ``"aop"``: an IWR6843AOP-style
+#: module whose elevation aperture equals its azimuth one: elevation noise and merging cell
+#: like the azimuth's (the config's 3° / 14° azimuth values, +1° of noise for the coarser
+#: vertical phase centres) and a ±40° elevation search (estimates from the antenna layout;
+#: TI's AOP people-tracking configurations open the elevation field of view well beyond the
+#: ISK's ±20°).
+RADAR_MODULES: dict[str, dict[str, Any]] = {
+    "isk": {},
+    "aop": {"elevation_fov_deg": 40.0, "elevation_noise_deg": 4.0, "elevation_cell_deg": 14.0},
+}
+
+
+def with_module(radar: SimRadarConfig, module: str) -> SimRadarConfig:
+    """``radar`` with the keys of radar ``module`` (``RADAR_MODULES``) replaced."""
+    if module not in RADAR_MODULES:
+        raise ConfigError(f"unknown radar module {module!r}; allowed: {', '.join(MODULES)}")
+    return dataclasses.replace(radar, **RADAR_MODULES[module]) if RADAR_MODULES[module] else radar
 
 
 @dataclass(frozen=True, slots=True)
@@ -41,6 +84,7 @@ class RadarSetup:
     tilt_deg: float
     frame_period_s: float
     profile: str
+    module: str = "isk"
 
     def to_json(self) -> dict[str, Any]:
         """Manifest entry (``"setup"``)."""
@@ -50,6 +94,7 @@ class RadarSetup:
             "tilt_deg": round(self.tilt_deg, 2),
             "frame_period_s": self.frame_period_s,
             "profile": self.profile,
+            "module": self.module,
         }
 
 
@@ -75,6 +120,9 @@ class SetupMix:
     minor_motion_share: float = 0.25
     #: Share of 3DPT sequences at the first frame period when there are several.
     first_period_share: float = 0.7
+    modules: tuple[str, ...] = MODULES
+    #: Share of AOP-style sequences when both modules are allowed.
+    aop_share: float = 0.5
 
     def __post_init__(self) -> None:
         if not self.platforms or any(p not in PLATFORMS for p in self.platforms):
@@ -87,6 +135,11 @@ class SetupMix:
                 f"set-up mix profiles must be some of {', '.join(PROFILES)}; "
                 f"got {', '.join(self.profiles) or 'none'}"
             )
+        if not self.modules or any(m not in MODULES for m in self.modules):
+            raise ConfigError(
+                f"set-up mix modules must be some of {', '.join(MODULES)}; "
+                f"got {', '.join(self.modules) or 'none'}"
+            )
         if not self.frame_periods_s or any(not 0.02 <= p <= 1.0 for p in self.frame_periods_s):
             raise ConfigError(
                 "set-up mix frame periods must be in [0.02, 1.0] s; "
@@ -95,14 +148,14 @@ class SetupMix:
         _span("robot height (m)", self.robot_height_m, 0.1, 4.0)
         _span("fixed height (m)", self.fixed_height_m, 0.1, 4.0)
         _span("tilt (deg)", self.tilt_deg, -30.0, 60.0)
-        for name in ("robot_share", "minor_motion_share", "first_period_share"):
+        for name in ("robot_share", "minor_motion_share", "first_period_share", "aop_share"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise ConfigError(f"set-up mix {name} must be in [0, 1]; got {v}")
 
     def draw(self, rng: np.random.Generator) -> RadarSetup:
         """One set-up (every draw consumes the same number of random numbers)."""
-        u = rng.random(5)
+        u = rng.random(6)
         if len(self.platforms) == 1:
             platform = self.platforms[0]
         else:
@@ -131,7 +184,11 @@ class SetupMix:
                     len(rest) - 1,
                 )
             ]
-        return RadarSetup(platform, float(height), float(tilt), float(period), profile)
+        if len(self.modules) == 1:
+            module = self.modules[0]
+        else:
+            module = "aop" if u[5] < self.aop_share else "isk"
+        return RadarSetup(platform, float(height), float(tilt), float(period), profile, module)
 
     def to_json(self) -> dict[str, Any]:
         """The mix as written into the manifest's generator block."""
@@ -145,6 +202,8 @@ class SetupMix:
             "profiles": list(self.profiles),
             "minor_motion_share": self.minor_motion_share,
             "first_period_share": self.first_period_share,
+            "modules": list(self.modules),
+            "aop_share": self.aop_share,
         }
 
 
