@@ -43,6 +43,8 @@ CASES: list[tuple[str, str, str]] = [
     ("non_fall", "sit_chair", "S3"),
     ("non_fall", "sit_sofa_fast", "S4"),
     ("non_fall", "bend", "S8"),
+    ("non_fall", "sit_sofa", "S1"),
+    ("non_fall", "lie_sofa", "S3"),
 ]
 
 #: The activity label the main subject shows inside the window of each non-fall class.
@@ -55,6 +57,8 @@ WINDOW_ACTIVITY = {
     "sit_chair": "sit_down",
     "sit_sofa_fast": "sit_down",
     "bend": "bend",
+    "sit_sofa": "sit_down",
+    "lie_sofa": "lie_down",
 }
 
 
@@ -206,3 +210,18 @@ def test_bad_specs_are_rejected() -> None:
         build_sequence(_spec("non_fall", "dance", "S1"), CFG)
     with pytest.raises(ConfigError, match=r"unknown scenario 'S9'; allowed: S1, S2, .*S8"):
         build_sequence(_spec("fall", "forward", "S9"), CFG)
+
+
+@pytest.mark.parametrize(
+    ("activity", "family", "low_m", "high_m"),
+    [("lie_sofa", "S3", 0.4, 0.75), ("sit_sofa", "S1", 0.5, 0.85)],
+)
+def test_sofa_activities_end_on_the_sofa(
+    activity: str, family: str, low_m: float, high_m: float
+) -> None:
+    scene, meta = build_sequence(_spec("non_fall", activity, family), CFG)
+    assert "substituted" not in meta
+    person = scene.actors[0]
+    assert isinstance(person, Person)
+    end = person.truths(_frame_times(scene)[-1:])[0]
+    assert low_m <= end.centre[2] <= high_m  # on the seat, not on the floor

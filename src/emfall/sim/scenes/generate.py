@@ -37,7 +37,9 @@ __all__ = ["MakeResult", "make_dataset", "sequence_specs"]
 
 N_SUBJECTS = 12
 N_ROOM_VARIANTS = 4
-#: Non-fall mix per cycle of 10: the paper's five classes, with more of the look-alikes.
+#: Non-fall mix per cycle of 12: the paper's five classes, with more of the look-alikes
+#: (every hard negative of calibration.md E: sitting on a chair or a sofa, squatting,
+#: bending, lying down on a bed, a sofa or the floor).
 _NON_FALL_CYCLE = (
     "walk",
     "jump",
@@ -49,6 +51,8 @@ _NON_FALL_CYCLE = (
     "squat",
     "bend",
     "jump",
+    "sit_sofa",
+    "lie_sofa",
 )
 _ROOMS_WITHOUT_SEATS = {"corridor"}
 

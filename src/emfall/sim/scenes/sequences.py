@@ -47,7 +47,8 @@ PRE_CONTEXT_S = 2.5
 POST_CONTEXT_S = 2.5
 
 #: Non-fall classes of the paper (jump, walk, lie, squat, sit) plus fall-like hard cases:
-#: lying down on the floor on purpose, dropping fast onto a sofa, bending to the floor.
+#: lying down on the floor on purpose, dropping onto a sofa, bending to the floor, sitting
+#: on a sofa, lying down on a sofa.
 NON_FALL_ACTIVITIES: tuple[str, ...] = (
     "walk",
     "jump",
@@ -57,6 +58,8 @@ NON_FALL_ACTIVITIES: tuple[str, ...] = (
     "sit_chair",
     "sit_sofa_fast",
     "bend",
+    "sit_sofa",
+    "lie_sofa",
 )
 
 F64 = NDArray[np.float64]
@@ -247,9 +250,13 @@ def _script_event(
     seat = None
     if act in ("from_sitting", "sit_chair"):
         seat = _seat(room, ("chair", "armchair", "sofa", "toilet"))
-    elif act == "sit_sofa_fast":
+    elif act in ("sit_sofa_fast", "sit_sofa"):
         seat = _seat(room, ("sofa", "armchair", "chair", "toilet"))
-    bed = _seat(room, ("bed",)) if act == "lie_bed" else None
+    bed = None
+    if act == "lie_bed":
+        bed = _seat(room, ("bed",))
+    elif act == "lie_sofa":
+        bed = _seat(room, ("sofa", "bed"))
     if seat is not None:
         event_xy = seat.usable_centre_xy_m + 0.6 * np.array(
             [np.cos(facing_into_room(room, seat)), np.sin(facing_into_room(room, seat))]
@@ -321,14 +328,14 @@ def _script_event(
             event_xy + 0.3 * np.array([np.cos(heading), np.sin(heading)]), 0.0, kind="floor"
         )
         script.lie(4.0, still=bool(rng.random() < 0.5))
-    elif act == "lie_bed":
+    elif act in ("lie_bed", "lie_sofa"):
         if bed is None:
             script.lie_down(event_xy, 0.0, kind="floor")
-            meta["substituted"] = "floor (room has no bed)"
+            meta["substituted"] = f"floor (room has no {'bed' if act == 'lie_bed' else 'sofa'})"
         else:
             script.lie_down(bed.usable_centre_xy_m, float(bed.surface_z_m or 0.55), kind="bed")
         script.lie(4.0, still=bool(rng.random() < 0.5))
-    elif act in ("sit_chair", "sit_sofa_fast"):
+    elif act in ("sit_chair", "sit_sofa_fast", "sit_sofa"):
         if seat is None:
             script.squat(hold_s=2.0)
             meta["substituted"] = "squat (room has no seat)"
