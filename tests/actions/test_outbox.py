@@ -94,3 +94,10 @@ def test_unopenable_outbox_is_one_clear_error(tmp_path: Path) -> None:
     bad.write_bytes(b"this is not a database" * 100)
     with pytest.raises(OutboxError, match="cannot open alert outbox"):
         AlertOutbox(bad)
+
+
+def test_session_namespaces_the_event_id() -> None:
+    a = Action("alert", timestamp_s=1.0, alert_id="fall-3-1000")
+    p = alert_payload(a, site="home", device="r1", wall_time_s=0.0, session="S1")
+    assert p["alert_id"] == "home:r1:S1:fall-3-1000"
+    assert p["event_id"] == "fall-3-1000"

@@ -69,7 +69,7 @@ class AlertDispatcher:
         self._initial = retry_initial_s
         self._max = retry_max_s
         self._clock = clock
-        self._on_delivered = on_delivered
+        self.on_delivered = on_delivered
         self._wake = threading.Condition()
         self._stop = False
         self._threads: list[threading.Thread] = []
@@ -181,8 +181,8 @@ class AlertDispatcher:
                 if sink.name in self._failing:
                     log.info("alert sink %s delivering again", sink.name)
                     del self._failing[sink.name]
-                if self._on_delivered is not None:
-                    self._on_delivered(sink.name, item.payload)
+                if self.on_delivered is not None:
+                    self.on_delivered(sink.name, item.payload)
 
     def _take_kick(self, name: str) -> bool:
         with self._wake:

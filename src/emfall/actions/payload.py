@@ -31,7 +31,9 @@ def fallback_alert_id(action: Action, *, site: str, device: str) -> str:
     return hashlib.sha256(key.encode()).hexdigest()[:16]
 
 
-def alert_payload(action: Action, *, site: str, device: str, wall_time_s: float) -> dict[str, Any]:
+def alert_payload(
+    action: Action, *, site: str, device: str, wall_time_s: float, session: str = ""
+) -> dict[str, Any]:
     """The JSON-ready message of ``action`` (an ``alert`` or ``escalate``).
 
     Parameters
@@ -42,8 +44,14 @@ def alert_payload(action: Action, *, site: str, device: str, wall_time_s: float)
         Where it comes from (also the MQTT topic levels).
     wall_time_s
         Seconds since the Unix epoch when the alert was raised (``time.time()``).
+    session
+        The run's id (``emfall run`` sets its start time). The decision stage's ids are
+        stable within a recording (``fall-<track>-<t_drop ms>``) and repeat after a restart
+        or on another device; the global ``alert_id`` is ``<site>:<device>:<session>:<id>``
+        so those never collide, while a re-sent alert (from the outbox) keeps its id.
     """
-    alert_id = action.alert_id or fallback_alert_id(action, site=site, device=device)
+    event_id = action.alert_id or fallback_alert_id(action, site=site, device=device)
+    alert_id = f"{site}:{device}:{session}:{event_id}" if session else event_id
     position = None if action.position is None else [round(float(v), 3) for v in action.position]
     evidence = {
         str(k): (float(v) if np.isfinite(float(v)) else None) for k, v in action.evidence.items()
@@ -52,6 +60,7 @@ def alert_payload(action: Action, *, site: str, device: str, wall_time_s: float)
     return {
         "schema": SCHEMA,
         "alert_id": alert_id,
+        "event_id": event_id,
         "kind": action.kind,
         "message": action.message,
         "site": site,

@@ -34,6 +34,8 @@ COMMANDS: tuple[str, ...] = (
     "detect",
     "evaluate",
     "continuity",
+    "run",
+    "alerts",
 )
 
 
