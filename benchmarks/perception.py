@@ -860,8 +860,8 @@ def sweep_cell(
             for tr in match:
                 pre_fall_ids[tr.track_id] += 1
         if marks["impact"] + 1.0 <= t <= marks["impact"] + 2.0:
-            for tr in res.tracks:
-                if tr.status in ("confirmed", "coasting") and _dist(p, tr) <= 1.0:
+            for tr in hum:
+                if _dist(p, tr) <= 1.0:
                     lie_ids[tr.track_id] += 1
         if marks["impact"] + 1.0 <= t <= marks["impact"] + 61.0:
             life.append((t, {tr.track_id: tr for tr in res.tracks}))
@@ -902,10 +902,10 @@ def sweep(quick: bool, seed: int = 3) -> dict[str, Any]:
     (``sweep_scene``) run as simulated and thinned (``emfall.eval.sparse.SPARSE_LEVELS``).
     Per cell and level: ``time_to_first_human_s`` (person first in view → first confirmed
     human track within 0.5 m), ``human_cover_share`` (share of in-view person frames after
-    a 1 s grace with such a track, also per posture), ``fall_lie_kept`` (the track matched
-    1–2 s after the impact stays, human, for 60 s), ``fall_same_id`` (and it is the track
-    the person had before the fall), ``false_human_per_min`` (human tracks matching no
-    person in at least half of their human frames: the pets, ghosts, clutter).
+    a 1 s grace with such a track, also per posture), ``fall_lie_kept`` (the human track
+    matched within 1 m 1–2 s after the impact stays, human, for 60 s), ``fall_same_id``
+    (and it is the track the person had before the fall), ``false_human_per_min`` (human
+    tracks matching no person in at least half of their human frames: pets, ghosts, clutter).
     """
     if quick:
         cells = [(1.2, 0.0, 0.1), (2.2, 15.0, 0.055), (1.7, 8.0, 0.1), (2.2, 0.0, 0.1)]

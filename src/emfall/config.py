@@ -371,8 +371,13 @@ class PerceptionConfig:
     #: Where tracks come from: "points" (emfall's clustering and EKF) or "radar" (TI's
     #: on-chip tracks, TLV 1010, heights from TLV 1012, put in the world frame by the mount).
     source: Literal["points", "radar"] = "points"
-    #: Clustering runs over the points of the frames of the last cluster_window_s (world frame).
+    #: Clustering runs over the points of the frames of the last cluster_window_s (world frame)
+    #: and of older frames while the stack holds fewer than cluster_stack_points points, up
+    #: to cluster_window_max_s back (a real, sparse cloud: about one point a frame). Eq. (5)
+    #: counts a track as detected while its last screened cluster is within that window.
     cluster_window_s: float = 0.3
+    cluster_window_max_s: float = 1.0
+    cluster_stack_points: int = 12
     #: Dense clouds stack fewer frames: at most this many points enter one clustering (the
     #: current frame always does), which bounds the cost at 300 points per frame.
     max_cluster_points: int = 400
@@ -429,10 +434,27 @@ class PerceptionConfig:
     height_percentile: float = 90.0
     #: Non-human filter: a frame votes human when the height is at least this (m) ...
     human_min_height_m: float = 1.05
-    #: ... the stacked points' median height at least this (m) ...
+    #: ... and the median height of the vote stack at least this (m). Both are lowered where
+    #: the vertical field of view cuts a standing body, never below the floors.
     human_min_median_m: float = 0.8
-    #: ... and the stacked window holds at least this many points.
-    human_min_points: int = 9
+    human_floor_height_m: float = 0.75
+    human_floor_median_m: float = 0.45
+    #: The vote stack: the track's newest frames until it holds human_stack_points points,
+    #: at most human_stack_max_s back; with fewer than human_min_points points the frame
+    #: casts no vote (too few points say nothing about what the target is).
+    human_stack_points: int = 10
+    human_stack_max_s: float = 2.0
+    human_min_points: int = 4
+    #: A human vote also needs the track's point rate over human_stack_max_s (points/s) to
+    #: reach human_min_points_per_s, or human_min_rate_share of the densest track's rate
+    #: lately (decaying over 10 s) when that is lower (a sparse cloud): a pet at range
+    #: reads as tall as a person (coarse elevation) but gives a fraction of its points.
+    human_min_points_per_s: float = 15.0
+    human_min_rate_share: float = 0.3
+    #: Fewest votes in the voting window for a human verdict.
+    human_min_votes: int = 3
+    #: Half elevation field of view of the radar (deg, fovCfg): where it cuts the body.
+    elevation_fov_deg: float = 20.0
     #: Temporal voting window of the non-human filter (s).
     vote_window_s: float = 2.0
     #: Share of human votes in the window that makes a track human.
@@ -440,6 +462,10 @@ class PerceptionConfig:
     #: Seconds of human verdict after which the verdict is kept when the track goes low
     #: (a person who was tall and then lies on the floor stays human).
     human_latch_s: float = 1.5
+    #: A latched human track whose centre drops below this (m) is down (fallen): its
+    #: horizontal velocity is zeroed and it only takes points within reacquire_m of where
+    #: it lies until it rises again (a pet passing cannot drag it away).
+    down_centre_z_m: float = 0.5
     #: Points nearer than this to the sensor are dropped as leakage (m).
     min_range_m: float = 0.3
     #: On a fixed radar, points with abs(Doppler) below this (m/s) are dropped (0 = keep all:
@@ -462,6 +488,8 @@ class PerceptionConfig:
 
     def __post_init__(self) -> None:
         _in_range("cluster_window_s", self.cluster_window_s, 0.0, 5.0)
+        _in_range("cluster_window_max_s", self.cluster_window_max_s, 0.0, 5.0)
+        _in_range("cluster_stack_points", self.cluster_stack_points, 1, 100000)
         _in_range("stack_window_s", self.stack_window_s, 0.0, 10.0)
         _in_range("max_cluster_points", self.max_cluster_points, 1, 100000)
         _positive("eps_m", self.eps_m)
@@ -490,6 +518,15 @@ class PerceptionConfig:
         _in_range("human_min_height_m", self.human_min_height_m, 0.0, 3.0)
         _in_range("human_min_median_m", self.human_min_median_m, 0.0, 3.0)
         _in_range("human_min_points", self.human_min_points, 1, 10000)
+        _in_range("human_floor_height_m", self.human_floor_height_m, 0.0, 3.0)
+        _in_range("human_floor_median_m", self.human_floor_median_m, 0.0, 3.0)
+        _in_range("human_stack_points", self.human_stack_points, 1, 10000)
+        _positive("human_stack_max_s", self.human_stack_max_s)
+        _in_range("human_min_votes", self.human_min_votes, 1, 1000)
+        _in_range("human_min_points_per_s", self.human_min_points_per_s, 0.0, 10000.0)
+        _in_range("human_min_rate_share", self.human_min_rate_share, 0.0, 1.0)
+        _in_range("elevation_fov_deg", self.elevation_fov_deg, 1.0, 90.0)
+        _in_range("down_centre_z_m", self.down_centre_z_m, 0.0, 3.0)
         _positive("vote_window_s", self.vote_window_s)
         _in_range("vote_share", self.vote_share, 0.0, 1.0)
         _in_range("human_latch_s", self.human_latch_s, 0.0, 60.0)

@@ -129,6 +129,7 @@ class RadarTrackSource:
                         prm.vote_window_s,
                         prm.vote_share,
                         prm.human_latch_s,
+                        prm.human_min_votes,
                     ),
                     last_points_s=clock,
                 )
@@ -233,7 +234,9 @@ class RadarTrackSource:
             # of TI's top-of-body height
             median = 0.5 * ti_height if ti_height is not None else float(pos[2]) + 0.25
         cloudless = clock - self._last_cloud_s > prm.vote_window_s
-        n = prm.human_min_points if cloudless else int(stacked.shape[0])
+        # TI's own height (TLV 1012) or a log without any cloud: the vote rests on the
+        # height, not on a point count
+        n = prm.human_min_points if cloudless or ti_height is not None else int(stacked.shape[0])
         if math.isfinite(lv.height_m) and (pts.shape[0] or cloudless or ti_height is not None):
             human = lv.voter.vote(clock, lv.height_m, median, n)
             lv.is_human = human and lv.ghost.ever_confirmed and not lv.mirror_ghost

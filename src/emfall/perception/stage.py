@@ -23,7 +23,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -178,6 +178,15 @@ class PerceptionStage:
             human_min_height_m=pc.human_min_height_m,
             human_min_median_m=pc.human_min_median_m,
             human_min_points=pc.human_min_points,
+            human_stack_points=pc.human_stack_points,
+            human_stack_max_s=pc.human_stack_max_s,
+            human_min_votes=pc.human_min_votes,
+            human_floor_height_m=pc.human_floor_height_m,
+            human_floor_median_m=pc.human_floor_median_m,
+            human_min_points_per_s=pc.human_min_points_per_s,
+            human_min_rate_share=pc.human_min_rate_share,
+            elevation_fov_deg=pc.elevation_fov_deg,
+            down_centre_z_m=pc.down_centre_z_m,
             vote_window_s=pc.vote_window_s,
             vote_share=pc.vote_share,
             human_latch_s=pc.human_latch_s,
@@ -190,6 +199,42 @@ class PerceptionStage:
         self._stack: deque[tuple[float, F64, F64]] = deque()
         self._clock = 0.0
         self._last_frame_t: float | None = None
+        #: Frame period the eq. (5) counts were derived with, and the last gaps seen (s).
+        self._period_used_s = self.period_s
+        self._gaps: deque[float] = deque(maxlen=15)
+        self._gap_count = 0
+        self.tracker.period_s = self.period_s
+
+    def _observe_period(self, frame: RadarFrame, dt: float | None) -> None:
+        """Re-derive eq. (5)'s ``s1, s2`` (frames) when the frames come at another period
+        than ``[radar] frame_period_s`` says (a 100 ms recording read with the 55 ms
+        default): the median gap between the last frames' timestamps, or before five gaps
+        are known the frame's own ``frame_period_s`` when it carries one. New tracks get
+        the new counts."""
+        if dt is not None and 0.005 <= dt <= 2.0:
+            self._gaps.append(dt)
+        fp = frame.frame_period_s
+        if len(self._gaps) >= 5:
+            self._gap_count += 1
+            if self._gap_count % 8 != 1:
+                return  # the median of the last gaps, re-read every 8 frames
+            est = float(np.median(np.asarray(self._gaps)))
+        elif fp is not None and math.isfinite(fp) and 0.005 <= fp <= 2.0:
+            est = float(fp)
+        else:
+            return
+        if abs(est / self._period_used_s - 1.0) <= 0.2:
+            return
+        self._period_used_s = est
+        self.tracker.period_s = est
+        pc = self.pc
+        self.params = replace(
+            self.params,
+            s1=_frames_of(pc.ghost_confirm_s, est),
+            s2=max(0, round(pc.ghost_margin_s / est)),
+        )
+        self.tracker.params = self.params
+        self.radar_source.params = self.params
 
     def reset(self) -> None:
         """Forget tracks, stacks, odometry and counters (track ids keep counting up)."""
@@ -258,7 +303,9 @@ class PerceptionStage:
         """Tracks after ``frame`` (never raises on bad input; see ``health``)."""
         self.health.frames += 1
         t_frame = float(frame.timestamp_s)
+        last = self._clock if self._last_frame_t is not None else None
         clock = self._advance_clock(t_frame)
+        self._observe_period(frame, None if last is None else clock - last)
         pose = self._pose(t_frame, robot_state)
         if self.pc.source == "radar":
             return self.radar_source.step(frame, pose, clock, t_frame, self.health)
@@ -373,21 +420,30 @@ class PerceptionStage:
             f[:, 2] *= pc.z_scale
             f[:, 3] *= pc.doppler_scale_m_per_mps
             st.append((clock, W, f))
-        cutoff = clock - pc.cluster_window_s - 1e-9
+        cutoff = clock - max(pc.cluster_window_s, pc.cluster_window_max_s) - 1e-9
         while st and st[0][0] < cutoff:
             st.popleft()
         n_now = int(W.shape[0])
         if n_now == 0 or not st:
             return []
-        # newest frames first, up to max_cluster_points (the current frame always)
+        # newest frames first, up to max_cluster_points (the current frame always): every
+        # frame of the last cluster_window_s, then older ones while the stack holds fewer
+        # than cluster_stack_points points (a sparse cloud stacks up to cluster_window_max_s)
         use = 1
         total = n_now
+        base = clock - pc.cluster_window_s - 1e-9
+        oldest = clock
         for j in range(len(st) - 2, -1, -1):
+            tj = st[j][0]
             m = st[j][1].shape[0]
             if total + m > pc.max_cluster_points:
                 break
+            if tj < base and total >= pc.cluster_stack_points:
+                break
             total += m
             use += 1
+            oldest = tj
+        self.tracker.detection_window_s = max(pc.cluster_window_s, clock - oldest)
         if use == 1:
             feats, Wall = st[-1][2], W
         else:

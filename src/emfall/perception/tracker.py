@@ -39,7 +39,7 @@ from scipy.optimize import linear_sum_assignment
 
 from emfall.perception import ekf
 from emfall.perception.ghosts import GhostConfidence, mirror_ghost
-from emfall.perception.nonhuman import HumanVoter
+from emfall.perception.nonhuman import HumanVoter, visible_band
 from emfall.types import POINT_DTYPE, Track, TrackStatus, readonly
 
 __all__ = ["ClusterMeasurement", "MultiTargetTracker", "TrackerParams"]
@@ -50,6 +50,13 @@ _BIG = 1e9
 
 
 _VOID = np.dtype((np.void, POINT_DTYPE.itemsize))
+#: A down (fallen) track stays within this of where it went down (m): a lying body's
+#: points move with its limbs, not the body.
+_DOWN_RADIUS_M = 0.4
+#: ... once it has settled this long after going down (s).
+_DOWN_SETTLE_S = 2.0
+#: Time constant (s) with which the human vote's reference point rate forgets.
+_RATE_MEMORY_S = 10.0
 
 
 def concat_points(parts: list[NDArray[np.void]]) -> NDArray[np.void]:
@@ -87,10 +94,31 @@ class TrackerParams:
     height_percentile: float = 90.0
     human_min_height_m: float = 1.05
     human_min_median_m: float = 0.8
-    human_min_points: int = 9
+    #: Fewest points in the vote stack for a vote (fewer abstain).
+    human_min_points: int = 4
+    #: The vote stack: the newest frames of the track until it holds this many points ...
+    human_stack_points: int = 10
+    #: ... looking back at most this far (s).
+    human_stack_max_s: float = 2.0
+    #: Fewest votes in the voting window for a human verdict.
+    human_min_votes: int = 3
+    #: The vote thresholds are lowered where the field of view cuts the body, never below
+    #: these (m): above the tallest pet.
+    human_floor_height_m: float = 0.75
+    human_floor_median_m: float = 0.45
+    #: Half elevation field of view of the radar (deg, fovCfg).
+    elevation_fov_deg: float = 20.0
+    #: A human vote also needs the track's point rate over human_stack_max_s (points/s) to
+    #: reach this, or human_min_rate_share of the densest track's rate lately (decaying over
+    #: 10 s) when that is lower (a sparse cloud).
+    human_min_points_per_s: float = 15.0
+    human_min_rate_share: float = 0.3
     vote_window_s: float = 2.0
     vote_share: float = 0.6
     human_latch_s: float = 1.5
+    #: A latched human track whose centre is below this (m) is down (fallen, lying on the
+    #: floor): its horizontal velocity is zeroed and it is anchored where it lies.
+    down_centre_z_m: float = 0.5
     #: Position random walk of a coasting track (m²/s) and the cap of its position variance.
     coast_position_rate_m2ps: float = 0.002
     #: Initial velocity standard deviation of a new track (m/s).
@@ -164,9 +192,15 @@ class _Live:
     #: only takes measurements within reacquire_m of here, so a pet walking past cannot
     #: drag the person's track away.
     anchor: F64 | None = None
+    anchor_s: float = -math.inf
     frame_points: NDArray[np.void] = field(default_factory=lambda: _EMPTY_POINTS)
     stack: deque[tuple[float, NDArray[np.void]]] = field(default_factory=deque)
     stacked: NDArray[np.void] | None = None
+    #: World z of the track's points per frame over human_stack_max_s (the vote stack).
+    zhist: deque[tuple[float, NDArray[np.float64]]] = field(default_factory=deque)
+    zhist_points: int = 0
+    #: Points per second over human_stack_max_s (or the track's age when younger).
+    rate_pps: float = 0.0
     speeds: deque[tuple[float, float, float]] = field(default_factory=deque)
     was_high: bool = False
     mirror_ghost: bool = False
@@ -215,6 +249,14 @@ class MultiTargetTracker:
         self.deaths = 0
         self._fq: dict[float, tuple[F64, F64]] = {}
         self._T_WS: F64 | None = None
+        #: Eq. (5)'s detection window now (s): the stage sets it to the cluster window it
+        #: used for this frame (longer when the cloud is sparse).
+        self.detection_window_s = params.detection_window_s
+        #: Moving points per second of the whole cloud lately and the frame period (s): the
+        #: stage sets them every frame (the human vote's rate floor scales with them).
+        self.period_s = 0.055
+        #: The reference point rate (points/s): the densest track's lately (decaying).
+        self._max_rate_pps = 0.0
 
     # ------------------------------------------------------------------ state
 
@@ -289,9 +331,16 @@ class MultiTargetTracker:
         self._t = t_s
         self._T_WS = T_WS
         tracks = self._tracks
+        # the reference rate: the densest track's lately, decaying with time constant
+        # _RATE_MEMORY_S (a person lying still gives no points, a pet about must still be
+        # compared with what the person gave)
+        mr = self._max_rate_pps * math.exp(-dt / _RATE_MEMORY_S)
         for tr in tracks:
             self._predict(tr, t_s, dt)
             tr.frame_points = _EMPTY_POINTS
+            if tr.rate_pps > mr:
+                mr = tr.rate_pps
+        self._max_rate_pps = mr
         clusters = self._split_shared(tracks, clusters)
         assigned_t, assigned_c = self._associate(tracks, clusters, t_s)
         used = [False] * len(clusters)
@@ -324,7 +373,7 @@ class MultiTargetTracker:
                 removed.append(tr)
                 continue
             # i ∈ I_t: a screened cluster of the track within the cluster window ending now
-            seen = t_s - tr.last_detected_s <= prm.detection_window_s
+            seen = t_s - tr.last_detected_s <= self.detection_window_s
             if not self._life(tr, seen, t_s):
                 tr.status = "deleted"
                 removed.append(tr)
@@ -550,7 +599,35 @@ class MultiTargetTracker:
         tr.last_update_s = t_s
         tr.frame_points = cl.points
         self._stack(tr, t_s, cl.points)
-        if tr.anchor is not None and tr.voter.last_vote:
+        if tr.voter.latched and tr.x[2] < prm.down_centre_z_m:
+            # down on the floor: a lying body does not slide (the fall's forward surge would
+            # carry the track off at 1-2 m/s), and it stays where it lies until it rises
+            x = tr.x.copy()
+            x[3:] = 0.0
+            if x[2] < 0.0:
+                x[2] = 0.0
+            P = tr.P.copy()
+            v2 = prm.coast_velocity_std_mps**2
+            P[3:, :] = 0.0
+            P[:, 3:] = 0.0
+            P[3, 3] = P[4, 4] = P[5, 5] = v2
+            if tr.anchor is None:
+                tr.anchor = x[:2].copy()
+                tr.anchor_s = t_s
+            elif t_s - tr.anchor_s < _DOWN_SETTLE_S:
+                tr.anchor = x[:2].copy()  # still settling: the end of the fall moves it
+            else:
+                # points of a pet passing the lying body nudge the track, never drag it
+                off = x[:2] - tr.anchor
+                d = math.hypot(off[0], off[1])
+                if d > _DOWN_RADIUS_M:
+                    x[:2] = tr.anchor + off * (_DOWN_RADIUS_M / d)
+            tr.x, tr.P = x, P
+        elif (
+            tr.anchor is not None
+            and tr.voter.last_yes_s > tr.anchor_s
+            and tr.x[2] >= prm.down_centre_z_m + 0.2
+        ):
             tr.anchor = None  # tall again: the person got up
         speed = math.hypot(tr.x[3], tr.x[4])
         tr.speeds.append((t_s, speed, tr.x[5]))
@@ -565,21 +642,72 @@ class MultiTargetTracker:
         while st and st[0][0] < cutoff:
             st.popleft()
         tr.stacked = None
-        pts = self._stacked(tr)
-        n = int(pts.shape[0])
+        zh = tr.zhist
+        if points.shape[0]:
+            zh.append((t_s, np.asarray(points["z"], dtype=np.float64)))
+            tr.zhist_points += int(points.shape[0])
+        cutoff = t_s - prm.human_stack_max_s
+        while zh and zh[0][0] < cutoff:
+            tr.zhist_points -= zh.popleft()[1].shape[0]
+        span = min(prm.human_stack_max_s, t_s - tr.born_s) + self.period_s
+        tr.rate_pps = tr.zhist_points / span
+        if not zh:
+            return
+        # the vote stack: newest frames first until it holds human_stack_points points
+        parts: list[NDArray[np.float64]] = []
+        n = 0
+        for _, z in reversed(zh):
+            parts.append(z)
+            n += z.shape[0]
+            if n >= prm.human_stack_points:
+                break
+        floor = min(prm.human_min_points_per_s, prm.human_min_rate_share * self._max_rate_pps)
+        z = parts[0] if len(parts) == 1 else np.concatenate(parts)
         median = math.nan
         if n >= 3:
-            z = np.asarray(pts["z"], dtype=np.float64)
             k = min(n - 1, round(prm.height_percentile / 100.0 * (n - 1)))
             m = (n - 1) // 2
             part = np.partition(z, (m, k))
             tr.height_m = float(part[k])
             median = float(part[m])
-        if math.isfinite(tr.height_m) and math.isfinite(median):
-            if tr.height_m >= prm.low_height_m:
-                tr.was_high = True
-            human = tr.voter.vote(t_s, tr.height_m, median, n)
-            tr.is_human = human and tr.ghost.ever_confirmed and not tr.mirror_ghost
+        elif not math.isfinite(tr.height_m):
+            return
+        if tr.height_m >= prm.low_height_m:
+            tr.was_high = True
+        h_thr, m_thr = self._thresholds(tr)
+        if tr.rate_pps < floor:
+            # too few points for a body (a pet reads as tall as a person at range, where
+            # the elevation is coarse, but gives a fraction of its points): cannot vote yes
+            h_thr = math.inf
+        human = tr.voter.vote(t_s, tr.height_m, median, n, h_thr, m_thr)
+        tr.is_human = human and tr.ghost.ever_confirmed and not tr.mirror_ghost
+
+    def _thresholds(self, tr: _Live) -> tuple[float, float]:
+        """The vote's height and median thresholds at the track's place (m).
+
+        The configured ones, lowered where the vertical field of view cuts a standing body
+        (a low, tilted radar sees no head near it; a high one no feet). Of the part of a
+        1.75 m body inside the band, the top threshold sits at 60 % of its extent and the
+        median one 0.075 m under its middle: both give the configured 1.05 / 0.8 m for a
+        whole body in view; never below the floors (above any pet).
+        """
+        prm = self.params
+        T = self._T_WS
+        if T is None:
+            return prm.human_min_height_m, prm.human_min_median_m
+        d = tr.x[:2] - T[:2, 3]
+        r = math.hypot(d[0], d[1])
+        tilt = -math.degrees(math.asin(max(-1.0, min(1.0, T[2, 1]))))
+        lo, hi = visible_band(T[2, 3], tilt, prm.elevation_fov_deg, r)
+        top = min(1.75, hi)
+        bottom = max(0.0, lo)
+        h_thr = max(
+            prm.human_floor_height_m, min(prm.human_min_height_m, bottom + 0.6 * (top - bottom))
+        )
+        m_thr = max(
+            prm.human_floor_median_m, min(prm.human_min_median_m, 0.5 * (bottom + top) - 0.075)
+        )
+        return h_thr, m_thr
 
     def _stacked(self, tr: _Live) -> NDArray[np.void]:
         if tr.stacked is None:
@@ -629,6 +757,7 @@ class MultiTargetTracker:
                 prm.vote_window_s,
                 prm.vote_share,
                 prm.human_latch_s,
+                prm.human_min_votes,
             ),
         )
         self._next_id += 1
@@ -656,6 +785,7 @@ class MultiTargetTracker:
                 tr.still_when_lost = self._was_still(tr)
                 if tr.still_when_lost and tr.anchor is None:
                     tr.anchor = tr.x[:2].copy()
+                    tr.anchor_s = t_s
             life = prm.still_coast_s if tr.still_when_lost else prm.moving_coast_s
             return since <= life
         tr.status = "confirmed"
@@ -675,7 +805,14 @@ class MultiTargetTracker:
                 return False
         if math.isfinite(tr.height_m) and tr.height_m < prm.low_height_m:
             return True
-        return any(speed < prm.still_speed_mps or vz < -0.5 for _, speed, vz in tr.speeds)
+        if not tr.speeds:
+            return True
+        if any(vz < -0.5 for _, _, vz in tr.speeds):
+            return True  # descending when lost: a fall
+        # the mean speed of the last second: a person who stood up and walked off is not
+        # still although the first steps were slow
+        mean = sum(speed for _, speed, _ in tr.speeds) / len(tr.speeds)
+        return mean < prm.still_speed_mps
 
     def _emit(self, tr: _Live, t_s: float, frame_time_s: float) -> Track:
         st = tr.stack
@@ -692,7 +829,10 @@ class MultiTargetTracker:
             # an unlatched verdict is not carried through coasting: a short-lived split or
             # ghost must not stay "human" for seconds without points
             is_human=tr.is_human
-            and (tr.voter.latched or t_s - tr.last_update_s <= self.params.coast_after_s),
+            and (
+                tr.voter.latched
+                or t_s - tr.last_update_s <= max(self.params.coast_after_s, self.detection_window_s)
+            ),
             confidence=tr.ghost.confidence,
             age_s=t_s - tr.born_s,
             status=tr.status,
