@@ -19,11 +19,14 @@ $(STAMP): pyproject.toml
 install: $(STAMP) system-deps
 
 # System packages the tests run for real: mosquitto (the MQTT alert tests start a broker on
-# 127.0.0.1). Installed with apt-get when missing and running as root (CI: a fresh Debian);
-# otherwise the command to run is printed and those tests skip.
+# 127.0.0.1) and chromium (the caregivers' page is tested in it with Playwright, which is
+# pointed at /usr/bin/chromium: never `playwright install`). Installed with apt-get when
+# missing and running as root (CI: a fresh Debian); otherwise the command to run is printed
+# and those tests skip.
 system-deps:
 	@missing=""; \
 	command -v mosquitto >/dev/null 2>&1 || [ -x /usr/sbin/mosquitto ] || missing="$$missing mosquitto"; \
+	[ -x /usr/bin/chromium ] || missing="$$missing chromium"; \
 	if [ -n "$$missing" ]; then \
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
 	    echo "installing$$missing (apt-get)"; \

@@ -927,11 +927,10 @@ class RuntimeConfig:
     web_host: str = "127.0.0.1"
     web_port: int = 8765
     web_token_env: str = "EMFALL_WEB_TOKEN"
-    #: Foxglove WebSocket live view: address and port (0 = off); the same token rule as the
-    #: web page (``foxglove_token_env``).
+    #: Foxglove WebSocket live view: address and port (0 = off). Loopback addresses only (the
+    #: protocol has no authentication; use an SSH tunnel).
     foxglove_host: str = "127.0.0.1"
     foxglove_port: int = 0
-    foxglove_token_env: str = "EMFALL_FOXGLOVE_TOKEN"
     #: Publish /emfall/points, /emfall/tracks, /emfall/events, /emfall/alerts over DDS.
     dds: bool = False
     #: DDS domain id (ROS_DOMAIN_ID).

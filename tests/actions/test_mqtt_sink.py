@@ -163,3 +163,89 @@ def test_password_file_auth(tmp_path: Path) -> None:
         sub.close()
     finally:
         b.stop()
+
+
+def _tls_files(d: Path) -> tuple[Path, Path, Path]:
+    """A throw-away CA and a server certificate for 127.0.0.1 (openssl CLI)."""
+    import shutil
+
+    if shutil.which("openssl") is None:
+        pytest.skip("openssl is not installed")
+    ca_key, ca, key, csr, crt = (
+        d / n for n in ("ca.key", "ca.pem", "srv.key", "srv.csr", "srv.pem")
+    )
+    ext = d / "ext.cnf"
+    ext.write_text("subjectAltName=IP:127.0.0.1\n")
+    run = lambda *a: subprocess.run(["openssl", *a], check=True, capture_output=True)  # noqa: E731
+    run(
+        "req",
+        "-x509",
+        "-newkey",
+        "rsa:2048",
+        "-nodes",
+        "-keyout",
+        str(ca_key),
+        "-out",
+        str(ca),
+        "-days",
+        "1",
+        "-subj",
+        "/CN=emfall test CA",
+    )
+    run(
+        "req",
+        "-newkey",
+        "rsa:2048",
+        "-nodes",
+        "-keyout",
+        str(key),
+        "-out",
+        str(csr),
+        "-subj",
+        "/CN=127.0.0.1",
+    )
+    run(
+        "x509",
+        "-req",
+        "-in",
+        str(csr),
+        "-CA",
+        str(ca),
+        "-CAkey",
+        str(ca_key),
+        "-CAcreateserial",
+        "-out",
+        str(crt),
+        "-days",
+        "1",
+        "-extfile",
+        str(ext),
+    )
+    return ca, crt, key
+
+
+# paho leaves the socket of a refused TLS handshake to the garbage collector.
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+@pytest.mark.filterwarnings("ignore::ResourceWarning")
+def test_tls_with_password(tmp_path: Path) -> None:
+    (tmp_path / "b").mkdir()
+    ca, crt, key = _tls_files(tmp_path)
+    b = MosquittoBroker(tmp_path / "b", users={"robot": "pa55"})
+    b.conf.write_text(b.conf.read_text() + f"cafile {ca}\ncertfile {crt}\nkeyfile {key}\n")
+    b.start()
+    try:
+        url = f"mqtts://127.0.0.1:{b.port}"
+        untrusted = MqttAlertSink(url, site="h", device="d", username="robot", password="pa55")
+        assert not untrusted.wait_connected(2.0)  # the system CAs do not know our test CA
+        untrusted.close()
+        import gc
+
+        gc.collect()
+        sink = MqttAlertSink(
+            url, site="h", device="d", username="robot", password="pa55", tls_ca=str(ca)
+        )
+        assert sink.wait_connected(10)
+        sink.deliver(_p(1))  # returns only after the broker's PUBACK over TLS
+        sink.close()
+    finally:
+        b.stop()

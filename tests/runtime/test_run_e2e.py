@@ -46,7 +46,7 @@ def _get(url: str) -> dict[str, Any]:
 
 
 def test_sim_fall_is_delivered_through_mosquitto_and_shown_on_the_page(
-    tmp_path: Path, broker: MosquittoBroker
+    tmp_path: Path, broker: MosquittoBroker, browser: Any
 ) -> None:
     sub = Subscriber(broker.url, "emfall/+/+/alerts", client_id="e2e")
     config = _config(tmp_path, mqtt=broker.url, web_port=free_port(), speed=4.0)
@@ -64,6 +64,13 @@ def test_sim_fall_is_delivered_through_mosquitto_and_shown_on_the_page(
         assert [a["alert_id"] for a in state["alerts"]] == [alert["alert_id"]]
         assert state["person"] == "fallen"
         assert state["alerts"][0]["delivered"] == {"mqtt": True}
+        tab = browser.new_page()
+        tab.goto(app.web.url)
+        tab.wait_for_selector("#person[data-status=fallen]", timeout=10_000)
+        assert (
+            "FALL" in tab.locator(f"tr[data-alert-id='{alert['alert_id']}']").inner_text().upper()
+        )
+        tab.close()
         # A caregiver acknowledges from another machine (emfall alerts ack): the device
         # records it and the page shows it.
         from emfall.runtime.watch import publish_ack

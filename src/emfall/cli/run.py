@@ -13,6 +13,7 @@ EXAMPLE = """examples:
   emfall run --source serial:/dev/ttyUSB0 --cfg isk_wall --site anna --device livingroom
   emfall run --source replay:run.mcap --speed 0 --duration 60 --web-port 0
   emfall run --source sim:S3 --robot sim --webhook https://example.org/hook
+  emfall run --source sim:S5 --foxglove-port 8766 --dds   # live view, ROS 2 topics
 
 Alerts go to the SQLite outbox first (--outbox), then to the console, MQTT
 (emfall/<site>/<device>/alerts, QoS 1) and the webhook; undelivered ones are retried with
@@ -36,6 +37,7 @@ OVERRIDES: dict[str, str] = {
     "web_port": "web_port",
     "foxglove_port": "foxglove_port",
     "dds": "dds",
+    "dds_domain": "dds_domain",
 }
 
 
@@ -67,7 +69,10 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--web-host", help="address of the caregivers' page (127.0.0.1)")
     p.add_argument("--web-port", type=int, help="port of the caregivers' page (0 = off)")
     p.add_argument("--foxglove-port", type=int, help="Foxglove WebSocket port (0 = off)")
-    p.add_argument("--dds", action="store_true", default=None, help="publish ROS 2 topics")
+    p.add_argument(
+        "--dds", action="store_true", default=None, help="publish /emfall/* ROS 2 topics (DDS)"
+    )
+    p.add_argument("--dds-domain", type=int, help="DDS domain id (ROS_DOMAIN_ID)")
     p.add_argument("--log-json", action="store_true", help="structured logs as JSON lines")
     p.add_argument("--quiet", action="store_true", help="warnings and errors only")
     add_config_argument(p)

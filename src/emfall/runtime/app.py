@@ -169,11 +169,16 @@ def build_app(
         dds_robot = Ros2DdsRobot(domain_id=rt.dds_domain)
         dds_robot.open()
         robot = dds_robot
-    if rt.dds or rt.foxglove_port:
-        raise ConfigError(
-            "[runtime] dds and foxglove_port are not available in this build yet; "
-            "set dds = false and foxglove_port = 0"
-        )
+    if rt.dds:
+        from emfall.runtime.dds import DdsPublisher
+
+        observers.append(DdsPublisher(config, domain_id=rt.dds_domain))
+    if rt.foxglove_port:
+        from emfall.runtime.foxglove import FoxgloveView
+
+        view = FoxgloveView(config, host=rt.foxglove_host, port=rt.foxglove_port)
+        log.info("Foxglove live view at %s", view.url, extra={"event": "foxglove"})
+        observers.append(view)
     status = StatusReporter(sinks, status_stream)
     runtime = Runtime(
         Pipeline.from_config(config),

@@ -21,7 +21,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 from emfall.config import EmfallConfig
 from emfall.errors import ConfigError
@@ -126,8 +126,9 @@ class SimFrameSource:
         self.duration_s = duration_s
         self._stop = threading.Event()
         self._pacer = _Pacer(speed, self._stop)
-        #: Seeds and start times of the scenes simulated so far.
-        self.scenes: list[tuple[int, float]] = []
+        #: Seed, start time (s) and ``Scene.meta`` (the person's scripted activities, e.g.
+        #: the fall's impact time) of each scene simulated so far.
+        self.scenes: list[tuple[int, float, dict[str, Any]]] = []
 
     def __iter__(self) -> Iterator[SourceItem]:
         from emfall.sim.scenes.free_scene import build_free_scene
@@ -152,7 +153,7 @@ class SimFrameSource:
                 fixed_radar=not self.robot,
                 fall_probability=rt.sim_fall_probability,
             )
-            self.scenes.append((seed, t_offset))
+            self.scenes.append((seed, t_offset, scene.meta))
             log.info(
                 "simulated scene %s seed %d starts at t = %.1f s", self.scenario, seed, t_offset
             )
