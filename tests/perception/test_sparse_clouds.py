@@ -186,3 +186,26 @@ def test_thinned_pet_never_becomes_human(species: str, room_name: str) -> None:
         frame, _ = thin_frame(sf.frame, thin, SPARSE_LEVELS["1-5"])
         res = pipe.step(frame)
         assert not any(t.is_human for t in res.tracks), sf.truth.timestamp_s
+
+
+def test_track_lost_mid_fall_settles_to_the_floor() -> None:
+    # the cloud vanishes half-way down (static clutter removal takes the still body): the
+    # coasting centre must not hang at the last points' height
+    period = 0.055
+    pipe = Pipeline.from_config(_cfg(period_s=period))
+    rng = np.random.default_rng(21)
+    T = pipe.perception.mount.T_RS
+    k, run = _sparse_walk(pipe, rng, 0, 5.0, (2.5, -1.0), (0.0, 0.3), period, empty_share=0.1)
+    (person,) = _humans(run[-1][1])
+    c = np.array([2.5, -1.0 + 0.3 * 5.0])
+    for j in range(8):  # the first 0.45 s of the descent: the centre from 1.0 m to 0.72 m
+        z = 1.0 - 0.04 * j
+        pts = np.column_stack([c + rng.normal(0, 0.1, (3, 2)), z + rng.uniform(-0.3, 0.3, 3)])
+        res = pipe.step(frame_from_world(k, k * period, pts, np.tile([0, 0, -1.5], (3, 1)), T))
+        k += 1
+    for _ in range(int(5.0 / period)):
+        res = pipe.step(frame_from_world(k, k * period, np.zeros((0, 3)), np.zeros((0, 3)), T))
+        k += 1
+    (lying,) = [t for t in res.tracks if t.track_id == person.track_id]
+    assert lying.is_human
+    assert lying.state[2] < 0.4

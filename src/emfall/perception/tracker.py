@@ -55,6 +55,10 @@ _VOID = np.dtype((np.void, POINT_DTYPE.itemsize))
 _DOWN_RADIUS_M = 0.4
 #: ... once it has settled this long after going down (s).
 _DOWN_SETTLE_S = 2.0
+#: A track lost while falling settles toward this centre height (m; a body on the floor,
+#: calibration.md E: the tracker's z settles at 0.30 m) with this time constant (s).
+_LYING_CENTRE_M = 0.3
+_SETTLE_TAU_S = 0.4
 #: Time constant (s) with which the human vote's reference point rate forgets.
 _RATE_MEMORY_S = 10.0
 
@@ -201,7 +205,10 @@ class _Live:
     zhist_points: int = 0
     #: Points per second over human_stack_max_s (or the track's age when younger).
     rate_pps: float = 0.0
-    speeds: deque[tuple[float, float, float]] = field(default_factory=deque)
+    #: Lost while descending (a fall): while coasting its centre settles to the floor.
+    fell: bool = False
+    #: (time, horizontal speed, vz, z) of the updates of the last second.
+    speeds: deque[tuple[float, float, float, float]] = field(default_factory=deque)
     was_high: bool = False
     mirror_ghost: bool = False
     last_detected_s: float = -math.inf
@@ -417,6 +424,11 @@ class MultiTargetTracker:
                     s = math.sqrt(cap / Pn[k, k])
                     Pn[k, :] *= s
                     Pn[:, k] *= s
+            if tr.fell and xn[2] > _LYING_CENTRE_M:
+                # lost while falling: the body went on to the floor, below the points
+                # (static clutter removal takes a still body); the centre settles there
+                xn[2] = _LYING_CENTRE_M + (xn[2] - _LYING_CENTRE_M) * math.exp(-dt / _SETTLE_TAU_S)
+                xn[5] = 0.0
             tr.x, tr.P = xn, 0.5 * (Pn + Pn.T)
         else:
             FQ = self._fq.get(dt)
@@ -598,6 +610,7 @@ class MultiTargetTracker:
         )
         tr.last_update_s = t_s
         tr.frame_points = cl.points
+        tr.fell = False
         self._stack(tr, t_s, cl.points)
         if tr.voter.latched and tr.x[2] < prm.down_centre_z_m:
             # down on the floor: a lying body does not slide (the fall's forward surge would
@@ -630,7 +643,7 @@ class MultiTargetTracker:
         ):
             tr.anchor = None  # tall again: the person got up
         speed = math.hypot(tr.x[3], tr.x[4])
-        tr.speeds.append((t_s, speed, tr.x[5]))
+        tr.speeds.append((t_s, speed, tr.x[5], tr.x[2]))
         while tr.speeds and tr.speeds[0][0] < t_s - 1.0:
             tr.speeds.popleft()
 
@@ -663,14 +676,23 @@ class MultiTargetTracker:
                 break
         floor = min(prm.human_min_points_per_s, prm.human_min_rate_share * self._max_rate_pps)
         z = parts[0] if len(parts) == 1 else np.concatenate(parts)
-        median = math.nan
+        median = vote_height = math.nan
         if n >= 3:
             k = min(n - 1, round(prm.height_percentile / 100.0 * (n - 1)))
             m = (n - 1) // 2
             part = np.partition(z, (m, k))
-            tr.height_m = float(part[k])
+            vote_height = float(part[k])
             median = float(part[m])
-        elif not math.isfinite(tr.height_m):
+        # Track.height_m follows the body quickly: the same percentile over the last
+        # stack_window_s when that holds 3 points, else the vote stack's
+        recent = self._stacked(tr)
+        if recent.shape[0] >= 3:
+            zr = np.asarray(recent["z"], dtype=np.float64)
+            kr = min(zr.shape[0] - 1, round(prm.height_percentile / 100.0 * (zr.shape[0] - 1)))
+            tr.height_m = float(np.partition(zr, kr)[kr])
+        elif math.isfinite(vote_height):
+            tr.height_m = vote_height
+        if not math.isfinite(vote_height):
             return
         if tr.height_m >= prm.low_height_m:
             tr.was_high = True
@@ -679,7 +701,7 @@ class MultiTargetTracker:
             # too few points for a body (a pet reads as tall as a person at range, where
             # the elevation is coarse, but gives a fraction of its points): cannot vote yes
             h_thr = math.inf
-        human = tr.voter.vote(t_s, tr.height_m, median, n, h_thr, m_thr)
+        human = tr.voter.vote(t_s, vote_height, median, n, h_thr, m_thr)
         tr.is_human = human and tr.ghost.ever_confirmed and not tr.mirror_ghost
 
     def _thresholds(self, tr: _Live) -> tuple[float, float]:
@@ -783,6 +805,15 @@ class MultiTargetTracker:
             if tr.status != "coasting":
                 tr.status = "coasting"
                 tr.still_when_lost = self._was_still(tr)
+                tr.fell = (
+                    tr.is_human
+                    and tr.voter.latched
+                    and bool(tr.speeds)
+                    and (
+                        any(vz < -0.4 for _, _, vz, _ in tr.speeds)
+                        or max(z for *_, z in tr.speeds) - tr.x[2] >= 0.25
+                    )
+                )
                 if tr.still_when_lost and tr.anchor is None:
                     tr.anchor = tr.x[:2].copy()
                     tr.anchor_s = t_s
@@ -807,11 +838,11 @@ class MultiTargetTracker:
             return True
         if not tr.speeds:
             return True
-        if any(vz < -0.5 for _, _, vz in tr.speeds):
+        if any(vz < -0.5 for _, _, vz, _ in tr.speeds):
             return True  # descending when lost: a fall
         # the mean speed of the last second: a person who stood up and walked off is not
         # still although the first steps were slow
-        mean = sum(speed for _, speed, _ in tr.speeds) / len(tr.speeds)
+        mean = sum(speed for _, speed, _, _ in tr.speeds) / len(tr.speeds)
         return mean < prm.still_speed_mps
 
     def _emit(self, tr: _Live, t_s: float, frame_time_s: float) -> Track:
