@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from emfall.config import EmfallConfig
 from emfall.control import ControlOutput, FollowController, OccupancyMap
+from emfall.decision import PlanState
 from emfall.pipeline import Pipeline
 from emfall.sim.home.room import Room
 from emfall.sim.robot.platform import Platform
@@ -28,7 +29,19 @@ from emfall.sim.robot.sim_robot import SimRobot, room_footprints
 from emfall.sim.scenes.truth import SimFrame
 from emfall.types import StepResult
 
-__all__ = ["LoopRecord", "TrackFollowingHook", "room_occupancy", "room_walls"]
+__all__ = ["LoopRecord", "TrackFollowingHook", "plan_state", "room_occupancy", "room_walls"]
+
+
+def plan_state(out: ControlOutput) -> PlanState:
+    """The planner outputs of a control step as the decision stage's ``PlanState``."""
+    c = out.command
+    goal = None if out.goal_xy is None else (float(out.goal_xy[0]), float(out.goal_xy[1]))
+    return PlanState(
+        cmd_vel=(float(c.vx), float(c.vy), float(c.wz)),
+        subgoal_xy=goal,
+        mode=str(out.mode),
+        leader_id=out.leader_id,
+    )
 
 
 def room_occupancy(room: Room, resolution_m: float = 0.05) -> OccupancyMap:
@@ -111,6 +124,7 @@ class TrackFollowingHook:
         out = self.controller.step(frame.frame.timestamp_s, odom, result.tracks)
         c = out.command
         robot.send_velocity(c.vx, c.vy, c.wz)
+        self.pipeline.set_plan(plan_state(out))  # the decision stage sees it from the next frame
         if out.decided:
             self.record.t_s.append(out.t_s)
             self.record.outputs.append(out)

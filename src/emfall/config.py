@@ -1033,7 +1033,7 @@ class LlmConfig:
     temperature: float = 0.0
     #: Local backend: context window (tokens) and CPU threads.
     n_ctx: int = 2048
-    n_threads: int = 2
+    n_threads: int = 1
     #: Validation: a number in the reply may differ from the input by this much (m, m/s, s).
     tolerance: float = 0.05
     #: Pending LLM requests kept inside ``Pipeline.step`` (oldest dropped and counted).

@@ -387,6 +387,9 @@ class Action:
     robot command ``(vx, vy, wz)`` in {R} (m/s, rad/s) for ``follow``; ``position`` the
     person's position in {W}. ``policy`` names who decided (``"rule"``, ``"llm"``);
     ``fallback`` is true when the LLM's answer was rejected and the rule's decision stands.
+    ``annotates`` is set on an LLM annotation (``policy = "llm"``) emitted by ``Pipeline.step``
+    after the rule's own action: the ``alert_id`` of the rule action it enriches (its own
+    ``alert_id`` is that id plus ``":llm"``). It never replaces or cancels that action.
     """
 
     kind: ActionKind
@@ -399,6 +402,7 @@ class Action:
     evidence: dict[str, float] = field(default_factory=dict)
     policy: str = "rule"
     fallback: bool = False
+    annotates: str | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in ACTION_KINDS:

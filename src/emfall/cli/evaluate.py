@@ -12,6 +12,7 @@ from emfall.cli._common import add_config_argument, progress
 EXAMPLE = """examples:
   emfall evaluate --dataset data/emfall-home-sim --out out/eval
   emfall evaluate --dataset /tmp/small --out /tmp/eval --quick
+  emfall evaluate decision --quick      (the decision-capacity experiment, see its --help)
 
 Writes REPORT_DIR/report.md (the paper's Table II layout, the paper's numbers beside ours,
 latency, errors by activity), results.json (every number, every split, every sequence) and
@@ -31,8 +32,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
         ),
         epilog=EXAMPLE,
     )
-    p.add_argument("--dataset", type=Path, required=True, help="dataset directory")
-    p.add_argument("--out", type=Path, required=True, help="report directory")
+    # Not required by argparse: ``emfall evaluate decision`` needs neither (checked in run).
+    p.add_argument("--dataset", type=Path, default=None, help="dataset directory (required)")
+    p.add_argument("--out", type=Path, default=None, help="report directory (required)")
     p.add_argument("--splits", type=int, default=30, help="splits per scenario type (30)")
     p.add_argument("--seed", type=int, default=0, help="seed of the splits (0)")
     p.add_argument("--quick", action="store_true", help="2 splits, 3 epochs: a smoke test")
@@ -62,6 +64,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
     )
     add_config_argument(p)
     p.set_defaults(func=run)
+    from emfall.cli.evaluate_decision import add_subcommand
+
+    add_subcommand(p)  # emfall evaluate decision ...
     return p
 
 
@@ -75,6 +80,13 @@ def run(args: argparse.Namespace) -> int:
     from emfall.eval.protocol import run_protocol, summarise
     from emfall.eval.report import write_report
 
+    missing = [f for f in ("dataset", "out") if getattr(args, f) is None]
+    if missing:
+        raise ConfigError(
+            "the following arguments are required: "
+            + ", ".join("--" + m for m in missing)
+            + " (or 'emfall evaluate decision')"
+        )
     if args.splits < 1:
         raise ConfigError(f"argument --splits must be >= 1; got {args.splits}")
     config = load_cli_config(args.config)

@@ -4,6 +4,10 @@ The rule policy decides every input synchronously (microseconds, no I/O): every 
 yields exactly one ``alert`` (``long_lie``: ``escalate``) whose ``alert_id`` is the event's
 stable id. ``follow`` decisions are rate-limited to one per ``follow_period_s``; ``idle``
 decisions are not emitted.
+
+With ``policy = "llm"`` the same rule actions are returned at once and each is also handed to
+an :class:`~emfall.decision.advisor.LLMAdvisor` (a worker thread); validated LLM answers come
+back as annotations in a later step's result (see ``emfall.decision.advisor``).
 """
 
 from __future__ import annotations
@@ -14,9 +18,11 @@ from collections.abc import Sequence
 import numpy as np
 
 from emfall.config import DecisionConfig
+from emfall.decision.advisor import LLMAdvisor
 from emfall.decision.build import build_inputs, event_id_of
+from emfall.decision.llm import LLMPolicy, backend_from_config
 from emfall.decision.rule import RulePolicy
-from emfall.decision.state import PlanState
+from emfall.decision.state import DecisionInput, PlanState
 from emfall.types import Action, ActionKind, FallEvent, RobotState, Track
 
 __all__ = ["DecisionStage", "emergency_actions"]
@@ -63,11 +69,18 @@ class DecisionStage:
         The ``[decision]`` section.
     """
 
-    def __init__(self, config: DecisionConfig) -> None:
+    def __init__(self, config: DecisionConfig, advisor: LLMAdvisor | None = None) -> None:
         self.config = config
         self.rule = RulePolicy(config)
+        if advisor is None and config.policy == "llm":
+            policy = LLMPolicy(backend_from_config(config.llm), config)
+            advisor = LLMAdvisor(policy, config.llm.queue_size)
+        #: The LLM on its worker thread (``policy = "llm"``), else ``None``.
+        self.advisor = advisor
         self.plan: PlanState | None = None
         self._last_follow_s = -math.inf
+        #: The inputs of the last step (for logs and the decision-capacity experiment).
+        self.last_inputs: tuple[DecisionInput, ...] = ()
         #: Decisions emitted, by kind.
         self.counts: dict[str, int] = {"alert": 0, "escalate": 0, "follow": 0}
 
@@ -75,6 +88,21 @@ class DecisionStage:
         """Forget the planner state and the follow rate limit."""
         self.plan = None
         self._last_follow_s = -math.inf
+        if self.advisor is not None:
+            self.advisor.reset()
+
+    def close(self) -> None:
+        """Stop the LLM worker, if any."""
+        if self.advisor is not None:
+            self.advisor.close()
+
+    def stats(self) -> dict[str, float]:
+        """Decision counters (and the LLM's, with ``policy = "llm"``)."""
+        out = {f"decisions_{k}": float(v) for k, v in self.counts.items()}
+        if self.advisor is not None:
+            out |= self.advisor.policy.stats.as_dict()
+            out["llm_dropped"] = float(self.advisor.dropped)
+        return out
 
     def set_plan(self, plan: PlanState | None) -> None:
         """The latest planner outputs (``None``: no planner runs), used from the next step."""
@@ -89,6 +117,7 @@ class DecisionStage:
     ) -> tuple[Action, ...]:
         """The actions of one step (fall alerts first, in event order)."""
         inputs = build_inputs(timestamp_s, tracks, events, self.config, robot_state, self.plan)
+        self.last_inputs = inputs
         actions: list[Action] = []
         for inp in inputs:
             action = self.rule.decide(inp)
@@ -102,6 +131,8 @@ class DecisionStage:
                 self._last_follow_s = timestamp_s
             self.counts[action.kind] += 1
             actions.append(action)
+            if self.advisor is not None:
+                self.advisor.submit(inp, action)
         # Belt and braces: every event has its alert, whatever the inputs looked like.
         answered = {a.alert_id for a in actions}
         missing = [
@@ -109,4 +140,6 @@ class DecisionStage:
         ]
         if missing:
             actions[:0] = emergency_actions(missing, timestamp_s, self.config.alert_id_prefix)
+        if self.advisor is not None:
+            actions.extend(self.advisor.drain())
         return tuple(actions)

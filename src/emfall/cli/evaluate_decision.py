@@ -1,0 +1,217 @@
+"""``emfall evaluate decision``: the paper's decision-capacity experiment (Table "LLM-based
+decision making"), see ``emfall.eval.decision_capacity``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from emfall.cli._common import add_config_argument, progress
+
+EXAMPLE = """examples:
+  emfall evaluate decision --quick
+  emfall evaluate decision --json
+  emfall evaluate decision --backend server http://127.0.0.1:11434/v1 --model llama3.1:8b
+  emfall evaluate decision --backend rule --out out/decision
+
+200 structured instances (100 fall, 100 move) from the simulator's closed loop; per policy
+Decision Accuracy, Similarity (all-MiniLM-L6-v2, offline), Numerical Accuracy, latency and
+fallback rate, beside the paper's Table (Llama 3.1 8B). --backend local (default) is the
+shipped SmolLM2-135M-Instruct GGUF through llama-cpp-python; server URL is any
+OpenAI-compatible endpoint (Ollama, llama.cpp server, vLLM); rule scores the rule policy only.
+--quick: 20 + 20 instances.
+"""
+
+
+def add_subcommand(evaluate_parser: argparse.ArgumentParser) -> None:
+    """Add ``decision`` under ``emfall evaluate`` (``emfall evaluate --dataset ...`` stays)."""
+    sub = evaluate_parser.add_subparsers(
+        dest="evaluate_what", metavar="[decision]", parser_class=type(evaluate_parser)
+    )
+    p = sub.add_parser(
+        "decision",
+        help="the decision-capacity experiment (rule and LLM policies)",
+        description=(
+            "The paper's decision-capacity experiment: structured instances from the "
+            "simulator's pipeline outputs, scored per policy."
+        ),
+        epilog=EXAMPLE,
+    )
+    p.add_argument(
+        "--backend",
+        nargs="+",
+        default=["local"],
+        metavar="ARG",
+        help="the LLM scored beside the rule policy: 'local' (default, the shipped GGUF), "
+        "'server URL' (OpenAI-compatible, e.g. http://127.0.0.1:11434/v1) or 'rule' (none)",
+    )
+    p.add_argument("--model", default=None, help="model name sent to the server backend")
+    p.add_argument(
+        "--timeout", type=float, default=None, help="LLM deadline per decision (s; default 60)"
+    )
+    p.add_argument("--quick", action="store_true", help="20 + 20 instances")
+    p.add_argument(
+        "--per-case", type=int, default=None, help="instances per case (100; --quick: 20)"
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object instead")
+    p.add_argument("--seed", type=int, default=0, help="seed of the scenes (0)")
+    p.add_argument("--out", type=Path, default=None, help="also write report.md, results.json")
+    add_config_argument(p)
+    p.set_defaults(func=run)
+
+
+def _backend(args: argparse.Namespace) -> tuple[str, str | None]:
+    from emfall.errors import ConfigError
+
+    b = list(args.backend)
+    if b == ["local"] or b == ["rule"]:
+        return b[0], None
+    if len(b) == 2 and b[0] == "server" and b[1].startswith(("http://", "https://")):
+        return "server", b[1]
+    raise ConfigError(
+        f"argument --backend: expected 'local', 'rule' or 'server URL' (http://...); "
+        f"got {' '.join(b)!r}"
+    )
+
+
+def _fmt(v: float) -> str:
+    return f"{100 * v:.1f}"
+
+
+def markdown_table(results: dict[str, Any], paper: dict[str, dict[str, float]]) -> str:
+    """The paper's table layout, ours beside it, plus latency and fallbacks."""
+    lines = [
+        "| Policy | Case | Decision Accuracy | Similarity | Numerical Accuracy | n |",
+        "|---|---|---|---|---|---|",
+    ]
+    for case in ("fall", "move"):
+        p = paper[case]
+        lines.append(
+            f"| paper (Llama 3.1 8B) | {case.title()} | {_fmt(p['decision_accuracy'])} % | "
+            f"{_fmt(p['similarity'])} % | {_fmt(p['numerical_accuracy'])} % | 100 |"
+        )
+    for name, res in results.items():
+        for case in ("fall", "move"):
+            if case not in res:
+                continue
+            c = res[case]
+            lines.append(
+                f"| {name} | {case.title()} | {_fmt(c['decision_accuracy'])} % | "
+                f"{_fmt(c['similarity'])} % | {_fmt(c['numerical_accuracy'])} % | {int(c['n'])} |"
+            )
+    lines.append("")
+    lines.append("| Policy | latency p50 | latency p95 | fallback rate |")
+    lines.append("|---|---|---|---|")
+    for name, res in results.items():
+        lines.append(
+            f"| {name} | {res['latency_s_p50']:.4g} s | {res['latency_s_p95']:.4g} s | "
+            f"{_fmt(res['fallback_rate'])} % |"
+        )
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    import dataclasses
+    import time
+
+    from emfall.cli._common import load_cli_config
+    from emfall.decision import LLMPolicy, RulePolicy, backend_from_config
+    from emfall.errors import ConfigError
+    from emfall.eval.decision_capacity import (
+        PAPER_TABLE,
+        collect_instances,
+        evaluate_policy,
+        minilm_embedder,
+    )
+
+    kind, url = _backend(args)
+    if args.timeout is not None and not 0.01 <= args.timeout <= 600:
+        raise ConfigError(f"argument --timeout must be in [0.01, 600]; got {args.timeout}")
+    config = load_cli_config(args.config)
+    llm_cfg = config.decision.llm
+    if kind != "rule":
+        llm_cfg = dataclasses.replace(
+            llm_cfg,
+            backend="server" if kind == "server" else "local",
+            server_url=url or llm_cfg.server_url,
+            model=args.model if args.model is not None else llm_cfg.model,
+            # the experiment scores the model, not the deadline: 60 s unless told otherwise
+            timeout_s=args.timeout if args.timeout is not None else max(llm_cfg.timeout_s, 60.0),
+        )
+    decision = dataclasses.replace(config.decision, enabled=True, llm=llm_cfg)
+    config = dataclasses.replace(config, decision=decision)
+    per_case = args.per_case if args.per_case is not None else (20 if args.quick else 100)
+    if not 1 <= per_case <= 1000:
+        raise ConfigError(f"argument --per-case must be in [1, 1000]; got {per_case}")
+    started = time.perf_counter()
+    instances, meta = collect_instances(
+        config,
+        per_case=per_case,
+        seed=args.seed,
+        progress=lambda it, n: progress(it, total=n, label="scenes"),
+    )
+    t_collect = time.perf_counter() - started
+    embed = minilm_embedder()
+    results: dict[str, Any] = {}
+    rule = evaluate_policy(instances, RulePolicy(decision), embed, tolerance=llm_cfg.tolerance)
+    results["rule"] = rule.as_json()
+    llm_json: dict[str, Any] | None = None
+    samples: list[dict[str, Any]] = []
+    if kind != "rule":
+        backend = backend_from_config(llm_cfg)
+        load = getattr(backend, "load", None)
+        t_load = time.perf_counter()
+        if load is not None:
+            load()  # not counted in the per-decision latency
+        t_load = time.perf_counter() - t_load
+        policy = LLMPolicy(backend, decision)
+        res = evaluate_policy(
+            instances,
+            policy,
+            embed,
+            tolerance=llm_cfg.tolerance,
+            progress=lambda it, n: progress(it, total=n, label="LLM decisions"),
+        )
+        llm_json = res.as_json()
+        llm_json["backend"] = kind
+        llm_json["model"] = (
+            str(getattr(backend, "model_path", "")) if kind == "local" else llm_cfg.model
+        )
+        llm_json["model_load_s"] = t_load
+        samples = res.samples
+        results[f"llm ({kind})"] = llm_json
+    head = llm_json if llm_json is not None else results["rule"]
+    out: dict[str, Any] = {
+        "fall": head.get("fall", {}),
+        "move": head.get("move", {}),
+        "fallback_rate": head["fallback_rate"],
+        "latency_s_p50": head["latency_s_p50"],
+        "policy": head["policy"],
+        "rule": results["rule"],
+        "paper": PAPER_TABLE,
+        "instances": meta | {"per_case": per_case, "collect_s": t_collect},
+        "elapsed_s": time.perf_counter() - started,
+    }
+    if llm_json is not None:
+        out["backend"] = llm_json["backend"]
+        out["model"] = llm_json["model"]
+        out["model_load_s"] = llm_json["model_load_s"]
+        out["samples"] = samples
+    table = markdown_table(results, PAPER_TABLE)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "results.json").write_text(json.dumps(out, indent=2) + "\n")
+        (args.out / "report.md").write_text(
+            "# Decision capacity (paper Table: LLM-based decision making)\n\n" + table + "\n"
+        )
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(table)
+        print(
+            f"\n{per_case} + {per_case} instances from {meta['scenes']} simulated scenes "
+            f"({t_collect:.0f} s); total {out['elapsed_s']:.0f} s"
+        )
+    return 0

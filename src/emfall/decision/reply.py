@@ -1,0 +1,303 @@
+"""The LLM's reply: its JSON schema, the prompt template, and validation against the input.
+
+The model must answer with one JSON object (constrained decoding enforces the shape, see
+:data:`REPLY_SCHEMA`)::
+
+    {"decision": "alert", "track_id": 3, "position_m": [2.6, -1.1], "distance_m": 2.8,
+     "t_drop_s": 12.34, "cmd_vel": null, "subgoal_xy": null,
+     "message": "Person 3 fell at (2.60, -1.10) m ..."}
+
+Validation (:func:`validate_reply`) accepts a reply only when the decision is in the allowed
+set AND equals the rule policy's decision (the LLM may phrase, never overrule), every number
+the input holds is repeated within ``tolerance``, and the message is present. Anything else is
+a :class:`ReplyError` naming the first problem.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from emfall.decision.rule import rule_kind
+from emfall.decision.state import DecisionInput
+from emfall.errors import EmfallError
+from emfall.types import ACTION_KINDS, ActionKind
+
+__all__ = [
+    "REPLY_SCHEMA",
+    "SYSTEM_PROMPT",
+    "LlmReply",
+    "ReplyError",
+    "expected_numbers",
+    "number_errors",
+    "parse_reply",
+    "user_prompt",
+    "validate_reply",
+]
+
+#: Longest message accepted (characters).
+MAX_MESSAGE_CHARS = 600
+#: Longest message the constrained decoder lets a model write (characters).
+MESSAGE_CAP_CHARS = 100
+
+_NUM_OR_NULL: dict[str, Any] = {"type": ["number", "null"]}
+
+
+def _vec_or_null(n: int) -> dict[str, Any]:
+    return {
+        "anyOf": [
+            {"type": "array", "items": {"type": "number"}, "minItems": n, "maxItems": n},
+            {"type": "null"},
+        ]
+    }
+
+
+#: JSON Schema of the reply (used for llama.cpp's grammar and the servers' ``response_format``).
+REPLY_SCHEMA: dict[str, Any] = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": [
+        "decision",
+        "track_id",
+        "position_m",
+        "distance_m",
+        "t_drop_s",
+        "cmd_vel",
+        "subgoal_xy",
+        "message",
+    ],
+    "properties": {
+        "decision": {"type": "string", "enum": list(ACTION_KINDS)},
+        "track_id": {"type": ["integer", "null"]},
+        "position_m": _vec_or_null(2),
+        "distance_m": _NUM_OR_NULL,
+        "t_drop_s": _NUM_OR_NULL,
+        "cmd_vel": _vec_or_null(3),
+        "subgoal_xy": _vec_or_null(2),
+        # A short cap: llama.cpp expands maxLength into nested rules (600 passes its depth
+        # limit of 256), and a small model otherwise rambles until max_tokens.
+        "message": {"type": "string", "minLength": 1, "maxLength": MESSAGE_CAP_CHARS},
+    },
+}
+
+#: The zero-shot prompt template (paper §III-D: an LLM conditioned on a predefined template).
+SYSTEM_PROMPT = """\
+You are the decision module of a home robot that watches over an elderly person with a \
+privacy-preserving mmWave radar. You receive the robot's structured perception state as JSON \
+and answer with one JSON object.
+
+Decide:
+- "alert" if "fall" is not null and fall.kind is "fall": the person has fallen.
+- "escalate" if "fall" is not null and fall.kind is "long_lie": the person is still down.
+- "follow" if "fall" is null and the target is human and target.speed_mps > {moving:.2f}: the \
+person moves and the robot follows with the planner command.
+- "idle" otherwise.
+
+Copy the numbers exactly from the input:
+- track_id: fall.track_id for alert/escalate, else target.track_id (null if none).
+- position_m: [x, y] of fall.position_m for alert/escalate, else of target.position_m.
+- distance_m: the input's distance_m (null if null).
+- t_drop_s: fall.t_drop_s for alert/escalate, else null.
+- cmd_vel: plan.cmd_vel when deciding follow and plan is not null, else null.
+- subgoal_xy: plan.subgoal_xy when deciding follow and plan is not null, else null.
+- message: one or two short sentences for the caregiver (alert/escalate) or the robot log \
+(follow/idle) that state the decision and the position with two decimals."""
+
+
+def _round2(value: Any) -> Any:
+    if isinstance(value, float):
+        return round(value, 2)
+    if isinstance(value, list):
+        return [_round2(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _round2(v) for k, v in value.items()}
+    return value
+
+
+def user_prompt(inp: DecisionInput) -> str:
+    """The user turn: the input's JSON form, compacted for a small model's context.
+
+    Numbers are rounded to 2 decimals (cm, cm/s: inside the validation tolerance); the
+    ``schema`` tag, the fall's stage evidence, the event id, the velocity vector (its speed
+    stays) and the relative velocity vector (the closing speed stays) are left out; the fall
+    comes first.
+    """
+    d = inp.to_dict()
+    fall = d["fall"]
+    if fall is not None:
+        fall = {k: v for k, v in fall.items() if k not in ("evidence", "event_id")}
+    target = d["target"]
+    if target is not None:
+        target = {k: v for k, v in target.items() if k != "velocity_mps"}
+    compact = {
+        "timestamp_s": d["timestamp_s"],
+        "fall": fall,
+        "target": target,
+        "distance_m": d["distance_m"],
+        "closing_speed_mps": d["closing_speed_mps"],
+        "plan": d["plan"],
+    }
+    return json.dumps(_round2(compact), separators=(",", ":"))
+
+
+class ReplyError(EmfallError, ValueError):
+    """A reply that is not valid JSON, breaks the schema or disagrees with the input."""
+
+
+@dataclass(frozen=True, slots=True)
+class LlmReply:
+    """A parsed reply (shape checked, not yet compared with the input)."""
+
+    decision: ActionKind
+    track_id: int | None
+    position_m: tuple[float, ...] | None
+    distance_m: float | None
+    t_drop_s: float | None
+    cmd_vel: tuple[float, ...] | None
+    subgoal_xy: tuple[float, ...] | None
+    message: str
+
+
+def _strip_fences(text: str) -> str:
+    t = text.strip()
+    if t.startswith("```"):
+        t = t.strip("`")
+        if t.startswith("json"):
+            t = t[4:]
+    start, end = t.find("{"), t.rfind("}")
+    return t[start : end + 1] if start >= 0 and end > start else t
+
+
+def _opt_vec(d: dict[str, Any], key: str, n: int) -> tuple[float, ...] | None:
+    v = d.get(key)
+    if v is None:
+        return None
+    if not isinstance(v, list) or len(v) != n:
+        raise ReplyError(f"reply key '{key}' must be an array of {n} numbers or null; got {v!r}")
+    out = []
+    for x in v:
+        if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+            raise ReplyError(f"reply key '{key}' must hold finite numbers; got {v!r}")
+        out.append(float(x))
+    return tuple(out)
+
+
+def _opt_num(d: dict[str, Any], key: str) -> float | None:
+    v = d.get(key)
+    if v is None:
+        return None
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise ReplyError(f"reply key '{key}' must be a finite number or null; got {v!r}")
+    return float(v)
+
+
+def parse_reply(text: str) -> LlmReply:
+    """Parse the model's text (tolerates code fences around the object)."""
+    try:
+        d = json.loads(_strip_fences(text))
+    except json.JSONDecodeError as exc:
+        raise ReplyError(
+            f"reply is not JSON ({exc.msg} at char {exc.pos}): {text[:80]!r}"
+        ) from None
+    if not isinstance(d, dict):
+        raise ReplyError(f"reply must be a JSON object; got {type(d).__name__}")
+    decision = d.get("decision")
+    if decision not in ACTION_KINDS:
+        raise ReplyError(f"reply decision must be one of {ACTION_KINDS}; got {decision!r}")
+    tid = d.get("track_id")
+    if tid is not None and (isinstance(tid, bool) or not isinstance(tid, int | float)):
+        raise ReplyError(f"reply key 'track_id' must be an integer or null; got {tid!r}")
+    if isinstance(tid, float):
+        if not tid.is_integer():
+            raise ReplyError(f"reply key 'track_id' must be an integer or null; got {tid!r}")
+        tid = int(tid)
+    message = d.get("message")
+    if not isinstance(message, str) or not message.strip():
+        raise ReplyError("reply message is missing or empty")
+    if len(message) > MAX_MESSAGE_CHARS:
+        raise ReplyError(f"reply message is {len(message)} chars; at most {MAX_MESSAGE_CHARS}")
+    return LlmReply(
+        decision=decision,
+        track_id=tid,
+        position_m=_opt_vec(d, "position_m", 2),
+        distance_m=_opt_num(d, "distance_m"),
+        t_drop_s=_opt_num(d, "t_drop_s"),
+        cmd_vel=_opt_vec(d, "cmd_vel", 3),
+        subgoal_xy=_opt_vec(d, "subgoal_xy", 2),
+        message=message.strip(),
+    )
+
+
+def expected_numbers(inp: DecisionInput, moving_speed_mps: float) -> dict[str, Any]:
+    """The reply fields the input determines (the reference for numerical accuracy).
+
+    Keys whose value is ``None`` must be null in the reply; the 3-decimal rounding of the JSON
+    form is what the model saw, so that is the reference.
+    """
+    d = inp.to_dict()
+    kind = rule_kind(inp, moving_speed_mps)
+    fall, target, plan = d["fall"], d["target"], d["plan"]
+    out: dict[str, Any] = {"distance_m": d["distance_m"]}
+    if kind in ("alert", "escalate"):
+        out["track_id"] = fall["track_id"]
+        out["position_m"] = fall["position_m"][:2]
+        out["t_drop_s"] = fall["t_drop_s"]
+        out["cmd_vel"] = None
+        out["subgoal_xy"] = None
+    else:
+        out["track_id"] = None if target is None else target["track_id"]
+        out["position_m"] = None if target is None else target["position_m"][:2]
+        out["t_drop_s"] = None
+        following = kind == "follow" and plan is not None
+        out["cmd_vel"] = plan["cmd_vel"] if following else None
+        out["subgoal_xy"] = plan["subgoal_xy"] if following else None
+    return out
+
+
+def _close(got: Any, want: Any, tol: float) -> bool:
+    if want is None:
+        return got is None
+    if got is None:
+        return False
+    if isinstance(want, list):
+        return len(got) == len(want) and all(
+            abs(g - w) <= tol for g, w in zip(got, want, strict=False)
+        )
+    return bool(abs(float(got) - float(want)) <= tol)
+
+
+def number_errors(
+    reply: LlmReply, inp: DecisionInput, moving_speed_mps: float, tol: float
+) -> list[str]:
+    """The reply fields whose numbers disagree with the input (empty: all correct)."""
+    want = expected_numbers(inp, moving_speed_mps)
+    got = {
+        "track_id": reply.track_id,
+        "position_m": None if reply.position_m is None else list(reply.position_m),
+        "distance_m": reply.distance_m,
+        "t_drop_s": reply.t_drop_s,
+        "cmd_vel": None if reply.cmd_vel is None else list(reply.cmd_vel),
+        "subgoal_xy": None if reply.subgoal_xy is None else list(reply.subgoal_xy),
+    }
+    bad = []
+    for key, w in want.items():
+        t = 0.0 if key == "track_id" else tol
+        if not _close(got[key], w, t):
+            bad.append(f"{key}: got {got[key]!r}, input says {w!r}")
+    return bad
+
+
+def validate_reply(
+    text: str, inp: DecisionInput, *, moving_speed_mps: float, tolerance: float
+) -> LlmReply:
+    """Parse ``text`` and check it against ``inp`` (module docstring); raises ReplyError."""
+    reply = parse_reply(text)
+    want = rule_kind(inp, moving_speed_mps)
+    if reply.decision != want:
+        raise ReplyError(f"reply decision {reply.decision!r} disagrees with the input ({want!r})")
+    bad = number_errors(reply, inp, moving_speed_mps, tolerance)
+    if bad:
+        raise ReplyError("reply numbers disagree with the input: " + "; ".join(bad))
+    return reply
