@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import sys
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn, TypeVar
 
@@ -18,10 +18,12 @@ __all__ = [
     "busy",
     "check_output_dir",
     "check_output_file",
+    "counted",
     "fail",
     "load_cli_config",
     "positive",
     "progress",
+    "steps",
 ]
 
 T = TypeVar("T")
@@ -46,17 +48,65 @@ def fail(message: str) -> int:
 
 
 def progress(items: Iterable[T], *, total: int | None = None, label: str = "") -> Iterator[T]:
-    """Iterate with a rich progress bar on a terminal, silently otherwise."""
+    """Iterate with a rich progress bar on a terminal (stderr), silently otherwise.
+
+    The bar goes to stderr so that it never mixes with what a command prints on stdout.
+    """
     if not sys.stderr.isatty():
         yield from items
         return
+    from rich.console import Console
     from rich.progress import Progress
 
-    with Progress(transient=True) as bar:
+    with Progress(console=Console(stderr=True), transient=True) as bar:
         task = bar.add_task(label, total=total)
         for item in items:
             yield item
             bar.advance(task)
+
+
+@contextlib.contextmanager
+def steps(label: str, total: int) -> Iterator[Callable[[str], None]]:
+    """A progress bar over ``total`` named steps of long work, for a ``log=`` callback.
+
+    Yields ``step(message)``: each call completes one step and shows ``message`` (what is
+    being done now). On a terminal the bar (with the elapsed time) goes to stderr; otherwise
+    ``step`` does nothing.
+    """
+    if not sys.stderr.isatty():
+        yield lambda _message: None
+        return
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+    )
+
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    )
+    with Progress(*columns, console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task(label, total=total)
+        calls = 0
+
+        def step(message: str) -> None:
+            nonlocal calls
+            # the first message names the first step: nothing is complete yet
+            bar.update(
+                task,
+                completed=calls,
+                total=max(total, calls + 1),  # more steps than announced: the bar grows
+                description=f"{label}: {message}",
+            )
+            calls += 1
+
+        yield step
 
 
 def add_config_argument(parser: argparse.ArgumentParser) -> None:
@@ -132,3 +182,21 @@ def busy(label: str) -> Iterator[None]:
     with Progress(*columns, console=Console(stderr=True), transient=True) as bar:
         bar.add_task(label, total=None)
         yield
+
+
+@contextlib.contextmanager
+def counted(label: str, total: int) -> Iterator[Callable[[int], None]]:
+    """A progress bar over ``total`` units of work, for a ``progress=`` callback.
+
+    Yields ``advance(n)``: ``n`` more units are done. On a terminal the bar goes to stderr;
+    otherwise ``advance`` does nothing.
+    """
+    if not sys.stderr.isatty():
+        yield lambda _n: None
+        return
+    from rich.console import Console
+    from rich.progress import Progress
+
+    with Progress(console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task(label, total=total)
+        yield lambda n: bar.advance(task, n)

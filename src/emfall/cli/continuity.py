@@ -36,7 +36,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    from emfall.cli._common import load_cli_config, positive
+    import math
+
+    from emfall.cli._common import counted, load_cli_config, positive
     from emfall.errors import ConfigError
     from emfall.eval.continuity import run_continuity, write_report
 
@@ -46,9 +48,16 @@ def run(args: argparse.Namespace) -> int:
     if args.out.exists() and not args.out.is_dir():
         raise ConfigError(f"--out {args.out} exists and is not a folder")
     config = load_cli_config(args.config)
-    result = run_continuity(
-        duration_s=args.duration, seed=args.seed, n_falls=args.falls, config=config
-    )
+    # two robot settings (with and without verification), one unit per control step
+    total = 2 * math.ceil(args.duration / config.control.observation_period_s)
+    with counted("robot settings", total) as advance:
+        result = run_continuity(
+            duration_s=args.duration,
+            seed=args.seed,
+            n_falls=args.falls,
+            config=config,
+            progress=advance,
+        )
     paths = write_report(result, args.out)
     print(paths["md"].read_text(encoding="utf-8"), end="")
     print(f"wrote {paths['json']}, {paths['md']}, {paths['png']}")

@@ -6,6 +6,7 @@ import argparse
 import json
 from typing import Any
 
+from emfall.cli._common import progress
 from emfall.io.replay import ReplaySource, paced
 from emfall.types import RadarFrame
 
@@ -92,6 +93,8 @@ def run(args: argparse.Namespace) -> int:
     """Replay; 0 on success (errors reach ``emfall.cli.main`` as EmfallError)."""
     source = ReplaySource(args.file, frame_period_s=args.frame_period)
     frames = source if args.fast else paced(source, args.speed)
+    if args.summary:  # nothing else shows that the replay is running
+        frames = progress(frames, label="replaying")
     n = points = 0
     first = last = None
     for frame in frames:

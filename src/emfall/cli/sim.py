@@ -114,14 +114,25 @@ def run_drop_study(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Scene groups ``run_calibration`` reports through ``log`` (walking ... table H): the
+#: progress bar's length (a different count only makes the bar grow or end early).
+CALIBRATION_STEPS = 8
+
+
 def run_mount_study(args: argparse.Namespace) -> int:
-    from emfall.cli._common import fail, load_cli_config
-    from emfall.sim.calibration.mount_study import mount_study, plot_mount_study
+    from emfall.cli._common import fail, load_cli_config, steps
+    from emfall.sim.calibration.mount_study import (
+        HEIGHTS_M,
+        TILTS_DEG,
+        mount_study,
+        plot_mount_study,
+    )
 
     if args.people < 1:
         return fail(f"sim mount-study --people must be >= 1; got {args.people}")
     config = load_cli_config(args.config)
-    study = mount_study(config.sim.radar, n_people=args.people, seed=args.seed)
+    with steps("mount study", len(HEIGHTS_M) * len(TILTS_DEG)) as step:
+        study = mount_study(config.sim.radar, n_people=args.people, seed=args.seed, log=step)
     data = study.to_json()
     mount = config.radar.mount
     data["default_mount"] = {"height_m": mount.height_m, "tilt_deg": mount.elevation_tilt_deg}
@@ -134,7 +145,7 @@ def run_mount_study(args: argparse.Namespace) -> int:
 
 
 def run_calibrate(args: argparse.Namespace) -> int:
-    from emfall.cli._common import busy, check_output_file, load_cli_config
+    from emfall.cli._common import check_output_file, load_cli_config, steps
     from emfall.sim.calibration.calibrate import run_calibration
     from emfall.sim.calibration.report import format_report
 
@@ -142,8 +153,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
     for out in (args.out, args.plot):
         if out is not None:  # before the work, not after it (issue 7 item 11)
             check_output_file(out)
-    with busy("simulating the calibration scenes"):
-        report = run_calibration(config, seed=args.seed, quick=args.quick)
+    with steps("calibration scenes", CALIBRATION_STEPS) as step:
+        report = run_calibration(config, seed=args.seed, quick=args.quick, log=step)
     data = report.to_json()
     if args.out is not None:
         args.out.write_text(json.dumps(data, indent=2) + "\n")
