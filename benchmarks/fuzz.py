@@ -1,163 +1,309 @@
-"""Fuzz the TI UART codec: mutated frames through ``decode_frame`` and ``FrameStream``.
+"""Fuzz every input emfall reads; prints one JSON object with the figures of issue 15 §1.
 
-Prints one JSON object with the figures of issue 7's fuzz campaign, re-run in a time budget:
+Targets (each mutant built from a real-format input by ``tests/fuzz/mutators.py``: bit flips,
+random bytes, insertions, deletions, truncations, length / count fields set to 0, huge or off
+by one; streams interleave valid frames with garbage and are fed in chunks of 1 B-64 KiB):
 
-- ``decode_frames_mutated``: mutated frames given to ``decode_frame`` (each a valid frame of
-  one of the four layouts — SDK out-of-box, 3D People Tracking, xWR1443, legacy — with 1-4
-  mutations: bit flips, random bytes, truncation, insertion, deletion, a random length or
-  TLV count); ``decode_escaped``: exceptions other than ``FrameDecodeError`` (must be 0),
-  by type in ``decode_escaped_types``; ``decode_accepted``: mutants that still decode.
-- ``streams`` / ``stream_frames_mutated``: random streams of valid frames, mutated frames
-  and garbage fed to ``FrameStream`` in random chunk sizes; ``stream_escaped``: exceptions
-  out of ``feed`` / ``flush`` (must be 0); ``valid_frames`` / ``valid_frames_recovered``:
-  unmutated frames in the streams and how many came out (by frame number);
-  ``max_buffered_bytes`` (must stay <= ``max_frame_bytes``).
+- ``decode_frame``: mutated frames of the four layouts (SDK out-of-box, 3D People Tracking,
+  xWR1443, legacy). Allowed: ``FrameDecodeError``.
+- ``FrameStream``: mutated streams. Allowed: nothing. Also counted: intact frames in the
+  streams and how many came out, the most bytes ever buffered.
+- ``cfg``: mutated ``.cfg`` texts through ``parse_ti_cfg``. Allowed: ``RadarConfigError``.
+- ``mcap``: mutated MCAP recordings through ``replay``'s reader. Allowed: ``FileFormatError``.
+- ``dataset``: a mutated manifest or sequence archive of an EM-Fall-Home-sim dataset through
+  ``emfall.sim.scenes.dataset.load`` and every sequence's frames. Allowed: ``DatasetError``.
 
-Run: ``.venv/bin/python benchmarks/fuzz.py [--seconds 60] [--seed 0]``. The CI runs a
-bounded version of the same checks (``tests/io/test_fuzz.py``).
+Per target: ``<t>_inputs``, ``<t>_escaped`` (exceptions outside the allowed type) by type in
+``<t>_escaped_types``, ``<t>_slowest_s`` (a hang shows here; ``hangs`` counts inputs over
+``--hang-s``). ``peak_rss_mb`` is the process's peak resident memory. ``inputs_total`` sums
+all targets.
+
+Run: ``PYTHONPATH=src python benchmarks/fuzz.py [--seconds 600] [--seed 0]`` (about 60 %
+of the time goes to the byte-level targets, which take most of the inputs). atheris:
+``--atheris N`` adds N coverage-guided libFuzzer iterations over ``FrameStream`` +
+``decode_frame`` (seeded with real-format frames) when atheris is installed
+(``pip install -e '.[fuzz]'``; ``--seconds 0 --atheris N`` runs only those).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
-import struct
+import resource
+import shutil
+import sys
+import tempfile
 import time
 from collections import Counter
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from emfall.errors import FrameDecodeError
-from emfall.io.ti import FrameStream, decode_frame, encode_frame
-from emfall.types import HEIGHT_DTYPE, POINT_DTYPE, TRACK_DTYPE, RadarFrame
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "fuzz"))
+from mutators import DEMOS, chunks, mutate, mutate_text, pool, stream
 
-DEMOS = ("oob", "3dpt", "xwr14xx", "legacy")
+from emfall.errors import (
+    DatasetError,
+    FileFormatError,
+    FrameDecodeError,
+    RadarConfigError,
+)
+from emfall.io.ti import FrameStream, decode_frame
 
-
-def valid_frame(rng: np.random.Generator, number: int, demo: str) -> bytes:
-    """One valid frame of ``demo`` with 0-30 points (and tracks for the tracking layouts)."""
-    n = int(rng.integers(0, 31))
-    pts = np.zeros(n, POINT_DTYPE)
-    pts["x"] = rng.uniform(-3, 3, n)
-    pts["y"] = rng.uniform(0.3, 7, n)
-    pts["z"] = rng.uniform(-1, 2, n)
-    pts["doppler"] = rng.uniform(-3, 3, n)
-    pts["snr"] = rng.uniform(3, 30, n)
-    pts["noise"] = rng.uniform(30, 80, n)
-    m = int(rng.integers(0, 3)) if demo in ("3dpt", "legacy") else 0
-    tracks = np.zeros(m, TRACK_DTYPE)
-    tracks["tid"] = np.arange(m)
-    heights = np.zeros(m if demo == "3dpt" else 0, HEIGHT_DTYPE)
-    frame = RadarFrame(
-        frame_number=number,
-        timestamp_s=0.0,
-        points=pts,
-        tracks=tracks,
-        heights=heights,
-        presence=int(rng.integers(0, 2)) if demo in ("3dpt", "legacy") else None,
-    )
-    return encode_frame(frame, demo=demo)
+MAX_FRAME_BYTES = 64 * 1024
 
 
-def mutate(rng: np.random.Generator, data: bytes) -> bytes:
-    """``data`` with 1-4 random mutations (never returns it unchanged)."""
-    buf = bytearray(data)
-    for _ in range(int(rng.integers(1, 5))):
-        kind = int(rng.integers(0, 7))
-        pos = int(rng.integers(0, max(1, len(buf))))
-        if kind == 0 and buf:
-            buf[pos] ^= 1 << int(rng.integers(0, 8))
-        elif kind == 1 and buf:
-            buf[pos] = int(rng.integers(0, 256))
-        elif kind == 2:
-            del buf[pos:]
-        elif kind == 3:
-            buf[pos:pos] = rng.bytes(int(rng.integers(1, 33)))
-        elif kind == 4:
-            del buf[pos : pos + int(rng.integers(1, 33))]
-        elif kind == 5 and len(buf) >= 16:  # totalPacketLen
-            struct.pack_into("<I", buf, 12, int(rng.integers(0, 1 << 32)))
-        elif kind == 6 and len(buf) >= 36:  # numTLVs
-            struct.pack_into("<I", buf, 32, int(rng.integers(0, 1 << 16)))
-    out = bytes(buf)
-    return out if out != data else out + b"\x00"
+class Tally:
+    """Inputs, escapes by type and the slowest input of one target."""
+
+    def __init__(self, hang_s: float) -> None:
+        self.inputs = 0
+        self.escaped: Counter[str] = Counter()
+        self.slowest_s = 0.0
+        self.hangs = 0
+        self.hang_s = hang_s
+        self.example: dict[str, str] = {}
+
+    def run(self, fn: Callable[[], object], allowed: tuple[type[BaseException], ...]) -> None:
+        self.inputs += 1
+        t0 = time.perf_counter()
+        try:
+            fn()
+        except allowed:
+            pass
+        except Exception as exc:  # counting what escapes is the point
+            name = type(exc).__module__ + "." + type(exc).__name__
+            self.escaped[name] += 1
+            self.example.setdefault(name, str(exc)[:160])
+        spent = time.perf_counter() - t0
+        self.slowest_s = max(self.slowest_s, spent)
+        self.hangs += spent > self.hang_s
+
+    def figures(self, name: str) -> dict[str, Any]:
+        return {
+            f"{name}_inputs": self.inputs,
+            f"{name}_escaped": sum(self.escaped.values()),
+            f"{name}_escaped_types": dict(self.escaped),
+            f"{name}_escaped_examples": self.example,
+            f"{name}_slowest_s": round(self.slowest_s, 4),
+        }
 
 
-def run(seconds: float, seed: int) -> dict[str, object]:
-    rng = np.random.default_rng(seed)
-    escaped: Counter[str] = Counter()
-    stream_escaped: Counter[str] = Counter()
-    counts = Counter[str]()
-    max_buffered = 0
-    deadline = time.perf_counter() + seconds / 2
+def fuzz_decode(
+    rng: np.random.Generator, tally: Tally, deadline: float, pools: dict[str, list[bytes]]
+) -> None:
     while time.perf_counter() < deadline:
         for _ in range(200):
-            data = mutate(rng, valid_frame(rng, int(rng.integers(0, 1 << 32)), rng.choice(DEMOS)))
-            counts["decode_frames_mutated"] += 1
-            try:
-                decode_frame(data)
-                counts["decode_accepted"] += 1
-            except FrameDecodeError:
-                pass
-            except Exception as exc:  # counting what escapes is the point
-                escaped[type(exc).__name__] += 1
-    deadline = time.perf_counter() + seconds / 2
+            frames = pools[str(rng.choice(DEMOS))]
+            data = mutate(rng, frames[int(rng.integers(0, len(frames)))])
+            tally.run(lambda d=data: decode_frame(d), (FrameDecodeError,))
+
+
+def fuzz_stream(
+    rng: np.random.Generator,
+    tally: Tally,
+    deadline: float,
+    counts: Counter[str],
+    pools: dict[str, list[bytes]],
+) -> None:
     while time.perf_counter() < deadline:
         demo = str(rng.choice(DEMOS))
-        parts: list[bytes] = []
-        valid: set[int] = set()
-        for k in range(int(rng.integers(2, 20))):
-            frame = valid_frame(rng, k, demo)
-            roll = rng.random()
-            if roll < 0.25:
-                parts.append(mutate(rng, frame))
-                counts["stream_frames_mutated"] += 1
-            elif roll < 0.35:
-                parts.append(rng.bytes(int(rng.integers(1, 200))))
-                parts.append(frame)
-                valid.add(k)
+        n = int(rng.integers(2, 40))
+        data, valid, mutated = stream(rng, demo, n, frames=pools[demo])
+        counts["stream_frames_mutated"] += mutated
+        counts["stream_valid_frames"] += len(valid)
+        pieces = list(chunks(rng, data))
+        got: set[int] = set()
+
+        def feed(pieces: list[bytes] = pieces, got: set[int] = got) -> None:
+            fs = FrameStream(max_frame_bytes=MAX_FRAME_BYTES)
+            for piece in pieces:
+                got.update(f.frame_number for f in fs.feed(piece))
+                counts["max_buffered_bytes"] = max(counts["max_buffered_bytes"], fs.buffered_bytes)
+            got.update(f.frame_number for f in fs.flush())
+
+        tally.run(feed, ())
+        counts["stream_valid_frames_recovered"] += len(valid & got)
+
+
+def fuzz_cfg(rng: np.random.Generator, tally: Tally, deadline: float) -> None:
+    from emfall.io.ticfg import builtin_cfg_path, parse_ti_cfg
+
+    texts = [builtin_cfg_path(n).read_text() for n in ("isk_wall", "isk_robot")]
+    while time.perf_counter() < deadline:
+        text = mutate_text(rng, texts[int(rng.integers(0, 2))])
+        tally.run(lambda t=text: parse_ti_cfg(t, source="fuzz.cfg"), (RadarConfigError,))
+
+
+def fuzz_mcap(rng: np.random.Generator, tally: Tally, deadline: float, work: Path) -> None:
+    from emfall.io.recording import McapRecorder
+    from emfall.io.replay import open_source
+    from emfall.types import POINT_DTYPE, RadarFrame
+
+    good = work / "good.mcap"
+    with McapRecorder(good, chunk_size=700) as rec:
+        for i in range(25):
+            pts = np.zeros(int(rng.integers(0, 8)), POINT_DTYPE)
+            rec.write_frame(RadarFrame(i, 0.05 * i, points=pts, presence=1))
+    original = good.read_bytes()
+    bad = work / "bad.mcap"
+    while time.perf_counter() < deadline:
+        bad.write_bytes(mutate(rng, original))
+        tally.run(lambda: sum(1 for _ in open_source(bad)), (FileFormatError,))
+
+
+def fuzz_dataset(rng: np.random.Generator, tally: Tally, deadline: float, work: Path) -> None:
+    from emfall.sim.scenes.dataset import load
+    from emfall.sim.scenes.generate import make_dataset
+
+    made = work / "made"
+    make_dataset(made, seed=0, per_class=1, workers=1)
+    deadline = max(deadline, time.perf_counter() + 30.0)  # making it took part of the budget
+    root = work / "ds"
+
+    def load_all() -> int:
+        n = 0
+        for seq in load(root):
+            n += sum(1 for _ in seq.radar_frames()) + len(seq.drop)
+        return n
+
+    while time.perf_counter() < deadline:
+        shutil.rmtree(root, ignore_errors=True)
+        shutil.copytree(made, root)
+        if rng.random() < 0.5:
+            path = root / "manifest.json"
+            if rng.random() < 0.5:
+                path.write_bytes(mutate(rng, path.read_bytes()))
             else:
-                parts.append(frame)
-                valid.add(k)
-        data = b"".join(parts)
-        stream = FrameStream(max_frame_bytes=64 * 1024)
-        got: list[int] = []
-        try:
-            pos = 0
-            while pos < len(data):
-                step = int(rng.integers(1, 4097))
-                got += [f.frame_number for f in stream.feed(data[pos : pos + step])]
-                max_buffered = max(max_buffered, stream.buffered_bytes)
-                pos += step
-            got += [f.frame_number for f in stream.flush()]
-        except Exception as exc:  # counting what escapes is the point
-            stream_escaped[type(exc).__name__] += 1
-        counts["streams"] += 1
-        counts["valid_frames"] += len(valid)
-        counts["valid_frames_recovered"] += len(valid & set(got))
+                manifest = json.loads(path.read_text())
+                entry = manifest["sequences"][int(rng.integers(0, len(manifest["sequences"])))]
+                entry[str(rng.choice(sorted(entry)))] = [None, -1, 10**30, "x", [], {}][
+                    int(rng.integers(0, 6))
+                ]
+                path.write_text(json.dumps(manifest))
+        else:
+            files = sorted((root / "sequences").glob("*.npz"))
+            path = files[int(rng.integers(0, len(files)))]
+            path.write_bytes(mutate(rng, path.read_bytes()))
+        tally.run(load_all, (DatasetError,))
+
+
+def _atheris_target(data: bytes) -> None:
+    """One coverage-guided input: through ``FrameStream`` (whole and in two pieces) and
+    ``decode_frame``; any exception but ``FrameDecodeError`` from the decoder is a crash."""
+    for cut in (len(data), len(data) // 2):
+        fs = FrameStream()
+        fs.feed(data[:cut])
+        fs.feed(data[cut:])
+        fs.flush()
+    with contextlib.suppress(FrameDecodeError):
+        decode_frame(data)
+
+
+def atheris_child(iterations: int, seed: int) -> None:
+    """Run libFuzzer (atheris) in this process; it exits when done or on a crash."""
+    import atheris  # type: ignore[import-not-found]
+
+    corpus = Path(tempfile.mkdtemp())
+    rng = np.random.default_rng(seed)
+    for demo in DEMOS:  # real-format seeds for the corpus
+        for k, frame in enumerate(pool(rng, demo, 5)):
+            (corpus / f"{demo}{k}").write_bytes(frame)
+    atheris.instrument_all()  # emfall.io.ti is imported already: instrument what is loaded
+    atheris.Setup(
+        ["fuzz", f"-runs={iterations}", f"-seed={seed + 1}", "-max_len=4096", str(corpus)],
+        _atheris_target,
+    )
+    atheris.Fuzz()
+
+
+def fuzz_atheris(iterations: int, seed: int) -> dict[str, Any]:
+    """Coverage-guided runs in a child process (libFuzzer ends its process)."""
+    import subprocess
+
+    try:
+        import atheris  # type: ignore[import-not-found]  # noqa: F401
+    except ImportError as exc:
+        return {"atheris": f"not available: {exc}"}
+    t0 = time.perf_counter()
+    child = subprocess.run(
+        [sys.executable, __file__, "--atheris-child", str(iterations), "--seed", str(seed)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    lines = [ln for ln in child.stderr.splitlines() if ln.startswith(("Done", "==", "#"))]
     return {
-        "seconds": seconds,
-        "seed": seed,
-        **{k: counts[k] for k in ("decode_frames_mutated", "decode_accepted")},
-        "decode_escaped": sum(escaped.values()),
-        "decode_escaped_types": dict(escaped),
-        **{
-            k: counts[k]
-            for k in ("streams", "stream_frames_mutated", "valid_frames", "valid_frames_recovered")
-        },
-        "stream_escaped": sum(stream_escaped.values()),
-        "stream_escaped_types": dict(stream_escaped),
-        "max_buffered_bytes": max_buffered,
-        "max_frame_bytes": 64 * 1024,
+        "atheris_runs": iterations,
+        "atheris_exit_code": child.returncode,  # 0: no crash
+        "atheris_seconds": round(time.perf_counter() - t0, 1),
+        "atheris_last_lines": lines[-2:],
     }
+
+
+def run(seconds: float, seed: int, hang_s: float) -> dict[str, Any]:
+    rng = np.random.default_rng(seed)
+    share = {"decode_frame": 0.35, "framestream": 0.35, "cfg": 0.1, "mcap": 0.1, "dataset": 0.1}
+    tallies = {name: Tally(hang_s) for name in share}
+    counts: Counter[str] = Counter()
+    t_start = time.perf_counter()
+    pools = {demo: pool(rng, demo, 300) for demo in DEMOS}
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        for name, part in share.items():
+            deadline = time.perf_counter() + seconds * part
+            tally = tallies[name]
+            if name == "decode_frame":
+                fuzz_decode(rng, tally, deadline, pools)
+            elif name == "framestream":
+                fuzz_stream(rng, tally, deadline, counts, pools)
+            elif name == "cfg":
+                fuzz_cfg(rng, tally, deadline)
+            elif name == "mcap":
+                fuzz_mcap(rng, tally, deadline, work)
+            else:
+                fuzz_dataset(rng, tally, deadline, work)
+    out: dict[str, Any] = {"seconds": round(time.perf_counter() - t_start, 1), "seed": seed}
+    for name, tally in tallies.items():
+        out.update(tally.figures(name))
+    stream_inputs = counts["stream_frames_mutated"]
+    out.update(
+        {
+            "framestream_frames_mutated": stream_inputs,
+            "framestream_valid_frames": counts["stream_valid_frames"],
+            "framestream_valid_frames_recovered": counts["stream_valid_frames_recovered"],
+            "max_buffered_bytes": counts["max_buffered_bytes"],
+            "max_frame_bytes": MAX_FRAME_BYTES,
+            # mutated inputs: frames for the byte targets, files / texts for the others
+            "inputs_total": tallies["decode_frame"].inputs
+            + stream_inputs
+            + sum(tallies[n].inputs for n in ("cfg", "mcap", "dataset")),
+            "hangs": sum(t.hangs for t in tallies.values()),
+            "hang_threshold_s": hang_s,
+            "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+        }
+    )
+    return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=60.0, help="total time budget")
     parser.add_argument("--seed", type=int, default=0, help="random seed")
+    parser.add_argument("--hang-s", type=float, default=5.0, help="an input slower is a hang")
+    parser.add_argument("--atheris", type=int, default=0, help="atheris iterations (0: skip)")
+    parser.add_argument("--atheris-child", type=int, default=0, help=argparse.SUPPRESS)
     args = parser.parse_args()
-    print(json.dumps(run(args.seconds, args.seed), indent=2))
+    if args.atheris_child:
+        atheris_child(args.atheris_child, args.seed)
+        return
+    result = run(args.seconds, args.seed, args.hang_s) if args.seconds > 0 else {}
+    if args.atheris:
+        result.update(fuzz_atheris(args.atheris, args.seed))
+    print(json.dumps(result, indent=2))
 
 
 if __name__ == "__main__":

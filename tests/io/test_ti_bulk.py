@@ -224,6 +224,22 @@ def test_frames_without_tlvs_and_without_points_decode_in_bulk() -> None:
     assert _assert_same(b"".join(frames), [65536], frame_period_s=0.05) > 0
 
 
+def test_a_run_cut_before_its_first_frame_with_points() -> None:
+    # Found by benchmarks/fuzz.py (an IndexError out of feed): the run's point format came
+    # from a frame after the first bad frame, and the run was cut before it.
+    empty = [encode_frame(RadarFrame(k, 0.0), demo="3dpt") for k in range(12)]
+    full = []
+    for k in range(12, 30):
+        pts = np.zeros(5, POINT_DTYPE)
+        pts["y"] = 2.0
+        full.append(encode_frame(RadarFrame(k, 0.0, points=pts), demo="3dpt"))
+    bad = bytearray(full[0])
+    assert struct.unpack_from("<II", bad, 40) == (wire.TLV_COMPRESSED_POINTS, 20 + 8 * 5)
+    struct.pack_into("<I", bad, 44, 20 + 8 * 5 + 1)  # TLV 1020 breaks its size rule
+    data = b"".join([*empty, bytes(bad), *full[1:]])
+    assert _assert_same(data, [len(data)], frame_period_s=0.05) > 0
+
+
 fuzz = settings(
     max_examples=25,
     deadline=None,

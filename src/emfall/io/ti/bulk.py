@@ -306,6 +306,8 @@ def _points(
     """The run's points (read-only, frame after frame) and the number of TLV 1011 sets that
     did not fit (as ``batch.attach_labels`` decides)."""
     total = int(counts.sum())
+    if not total:  # the frames with points may have been cut from the run
+        kind = "none"
     if kind == "compressed":
         _, offc, _ = span(wire.TLV_COMPRESSED_POINTS)
         lead = int(offc[np.flatnonzero(counts)[0]])
