@@ -126,8 +126,11 @@ class SerialConfig:
     read_timeout_s: float = 0.05
     #: First retry delay after the data port vanished (s); doubles up to the maximum.
     reconnect_initial_s: float = 0.25
-    #: Longest delay between reconnection attempts (s).
-    reconnect_max_s: float = 4.0
+    #: Longest delay between reconnection attempts (s): bounds the time to frames again
+    #: after a replug.
+    reconnect_max_s: float = 1.0
+    #: A data port silent this long (s) is an outage (reopened, cfg resent); 0 = never.
+    silence_timeout_s: float = 2.0
 
     def __post_init__(self) -> None:
         _positive("cli_baud", self.cli_baud)
@@ -135,6 +138,8 @@ class SerialConfig:
         _positive("cli_timeout_s", self.cli_timeout_s)
         _positive("read_timeout_s", self.read_timeout_s)
         _positive("reconnect_initial_s", self.reconnect_initial_s)
+        if not self.silence_timeout_s >= 0:
+            raise _FieldError("silence_timeout_s", f"must be >= 0; got {self.silence_timeout_s}")
         if self.reconnect_max_s < self.reconnect_initial_s:
             raise _FieldError(
                 "reconnect_max_s",

@@ -39,6 +39,13 @@ __all__ = ["Pipeline"]
 
 log = logging.getLogger(__name__)
 
+#: Input guard: a point farther than this from the sensor along any axis, or with a larger
+#: |Doppler|, is corruption (the IWR6843's longest configurable range is far below it, and
+#: TLV 1020 cannot even encode more than 16 m); it is dropped and counted in ``bad_points``
+#: before perception sees it (a 1e30 coordinate would otherwise reach the clustering grid).
+MAX_ABS_COORDINATE_M = 100.0
+MAX_ABS_DOPPLER_MPS = 100.0
+
 
 class Pipeline:
     """Frames in, tracks and fall events out (see the module docstring).
@@ -98,11 +105,35 @@ class Pipeline:
         """Counters of degraded input (see ``emfall.perception.stage.PerceptionHealth``)."""
         return self.perception.health.as_dict()
 
+    def _guard(self, frame: RadarFrame) -> RadarFrame:
+        """``frame`` without points whose coordinates or Doppler are impossibly large
+        (counted in ``health["bad_points"]``, logged once). NaN / inf are perception's."""
+        pts = frame.points
+        if not pts.shape[0]:
+            return frame
+        with np.errstate(invalid="ignore"):  # NaN compares False: left to perception
+            huge = (
+                (np.abs(pts["x"]) > MAX_ABS_COORDINATE_M)
+                | (np.abs(pts["y"]) > MAX_ABS_COORDINATE_M)
+                | (np.abs(pts["z"]) > MAX_ABS_COORDINATE_M)
+                | (np.abs(pts["doppler"]) > MAX_ABS_DOPPLER_MPS)
+            )
+        if not huge.any():
+            return frame
+        health = self.perception.health
+        health.bad_points += int(huge.sum())
+        health.note(
+            "huge_points",
+            f"points beyond {MAX_ABS_COORDINATE_M:g} m or {MAX_ABS_DOPPLER_MPS:g} m/s were dropped",
+        )
+        return frame.with_points(pts[~huge])
+
     def step(self, frame: RadarFrame, robot_state: RobotState | None = None) -> StepResult:
         """Process one frame (contract); never raises on bad input."""
         t0 = time.perf_counter()
         tracks: tuple[Track, ...]
         try:
+            frame = self._guard(frame)
             tracks = self.perception.step(frame, robot_state)
         except Exception:  # a bug must not stop the monitor; it is logged with its traceback
             self.perception.health.errors += 1

@@ -102,6 +102,8 @@ class DataPortReader:
         self._gap_reason = ""
         self._dropped_before = 0
         self._bad_before = 0
+        #: When the port last gave bytes (or opened): for ``silence_timeout_s``.
+        self._last_data_t = 0.0
 
     # -- state ---------------------------------------------------------------------------
 
@@ -127,6 +129,7 @@ class DataPortReader:
         sc = self.serial_config
         self._port = self._open(sc)
         self._framer = self._new_framer()
+        self._last_data_t = self.clock()
 
     def close(self) -> None:
         """Close the port (idempotent); counters are kept."""
@@ -174,8 +177,15 @@ class DataPortReader:
             self._lose(exc)
             return None
         if not data:
+            silence = self.serial_config.silence_timeout_s
+            if silence and self.clock() - self._last_data_t > silence:
+                # The port is there but the radar stopped streaming (a firmware stall, a
+                # sensorStop from elsewhere): an outage like a pulled cable, so the port is
+                # reopened and the cfg resent, which restarts the radar.
+                self._lose(TimeoutError(f"no data for {silence:g} s"))
             return None
         t = self.clock()
+        self._last_data_t = t
         self.bytes_read += len(data)
         framer = self._framer
         frames = () if framer is None else tuple(framer.feed(data))
@@ -228,6 +238,7 @@ class DataPortReader:
                 continue
             self._port = port
             self._framer = self._new_framer()
+            self._last_data_t = self.clock()
             gap = DataGap(self._gap_start, self.clock(), self._gap_reason, attempts)
             self.gaps.append(gap)
             log.warning(
