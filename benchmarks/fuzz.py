@@ -246,7 +246,7 @@ def fuzz_atheris(iterations: int, seed: int) -> dict[str, Any]:
 
 def run(seconds: float, seed: int, hang_s: float) -> dict[str, Any]:
     rng = np.random.default_rng(seed)
-    share = {"decode_frame": 0.35, "framestream": 0.35, "cfg": 0.1, "mcap": 0.1, "dataset": 0.1}
+    share = {"decode_frame": 0.45, "framestream": 0.35, "cfg": 0.1, "mcap": 0.05, "dataset": 0.05}
     tallies = {name: Tally(hang_s) for name in share}
     counts: Counter[str] = Counter()
     t_start = time.perf_counter()

@@ -159,3 +159,27 @@ def test_odometry_that_jumps_or_stops_is_counted_not_raised(
     assert health["odometry_rejected"] > 0  # the NaN pose (and the jump) are refused
     assert caplog.records
     assert events == 0
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="finding F2 (inference / perception owners): 750 uniform clutter points a frame "
+    "give a confirmed track whose height 'drops' and a fall event at t = 3.08 s "
+    "(p_drop 0.95); remove this mark when fixed",
+)
+def test_750_point_clutter_for_3_s_gives_no_fall() -> None:
+    rng = np.random.default_rng(3)
+
+    def crowd() -> Frames:
+        for k in range(60):
+            pts = np.zeros(750, POINT_DTYPE)
+            pts["x"] = rng.uniform(-4, 4, 750)
+            pts["y"] = rng.uniform(0.5, 8, 750)
+            pts["z"] = rng.uniform(-1, 1.5, 750)
+            pts["doppler"] = rng.uniform(-2, 2, 750)
+            pts["snr"] = rng.uniform(5, 30, 750)
+            pts["track_id"] = -1
+            yield RadarFrame(k, k * DT, pts), None
+
+    _, events = _run(crowd())
+    assert events == 0
