@@ -94,3 +94,12 @@ def test_console_sink_prints_one_line(tmp_path: Path) -> None:
     assert out.getvalue().count("\n") == 1
     assert "ALERT ALERT [home/r1]" in out.getvalue()
     assert "id id7" in out.getvalue()
+
+
+def test_a_broken_outbox_still_delivers_directly(tmp_path: Path) -> None:
+    box = AlertOutbox(tmp_path / "o.sqlite")
+    sink = FlakySink("direct")
+    d = AlertDispatcher(box, [sink])
+    box.close()  # every write now fails
+    assert d.submit(_p(1))
+    assert sink.got == ["id1"]

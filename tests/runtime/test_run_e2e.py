@@ -187,6 +187,10 @@ def test_sigterm_stops_cleanly_and_leaves_status_offline(
         (["--mqtt", "http://x"], "config key 'runtime.mqtt' must be mqtt://"),
         (["--web-host", "0.0.0.0"], "needs a token"),
         (["--robot", "sim", "--source", "replay:x.mcap"], "--robot sim needs a sim: source"),
+        (
+            ["--source", "serial:/dev/nonexistent0", "--web-port", "0"],
+            "/dev/nonexistent0 not found",
+        ),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, args: list[str], message: str) -> None:

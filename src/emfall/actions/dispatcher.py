@@ -22,7 +22,7 @@ from typing import Any
 
 from emfall.actions.outbox import AlertOutbox
 from emfall.actions.sink import AlertSink
-from emfall.errors import DeliveryError
+from emfall.errors import DeliveryError, OutboxError
 
 __all__ = ["AlertDispatcher", "retry_delay_s"]
 
@@ -91,11 +91,30 @@ class AlertDispatcher:
             self._threads.append(t)
 
     def submit(self, payload: dict[str, Any]) -> bool:
-        """Store ``payload`` (committed on return) and wake the sinks; False if already known."""
-        new = self.outbox.put(payload, [s.name for s in self.sinks])
+        """Store ``payload`` (committed on return) and wake the sinks; False if already known.
+
+        If the outbox cannot be written (disk full, file removed), the alert is not dropped:
+        it is delivered at once, synchronously, through every sink (no retry), and the
+        failure is logged as critical.
+        """
+        try:
+            new = self.outbox.put(payload, [s.name for s in self.sinks])
+        except OutboxError as exc:
+            log.critical(
+                "alert outbox failed (%s): delivering %s directly", exc, payload.get("alert_id")
+            )
+            self._deliver_direct(payload)
+            return True
         with self._wake:
             self._wake.notify_all()
         return new
+
+    def _deliver_direct(self, payload: dict[str, Any]) -> None:
+        for sink in self.sinks:
+            try:
+                sink.deliver(payload)
+            except Exception as exc:  # every sink gets its chance
+                log.critical("direct delivery through %s failed: %s", sink.name, exc)
 
     def kick(self) -> None:
         """Retry each sink's oldest pending alert now (e.g. the broker just came back)."""

@@ -276,6 +276,8 @@ class Runtime:
             session=self.session,
         )
         self._t_in_of[payload["alert_id"]] = item.t_in
+        if len(self._t_in_of) > 1000:  # only for latency figures: keep memory flat
+            del self._t_in_of[next(iter(self._t_in_of))]
         new = self.dispatcher.submit(payload)  # committed to the outbox on return
         if not new:
             return

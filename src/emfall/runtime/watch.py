@@ -116,6 +116,7 @@ class AlertWatcher:
         self._lock = threading.Lock()
         self._refused = ""
         self._subscribed = threading.Event()
+        self._stop = threading.Event()
         self._client = _client(
             url, username=username, password=password, tls_ca=tls_ca, client_id=client_id
         )
@@ -226,6 +227,10 @@ class AlertWatcher:
             elif words:
                 self._print("    commands: ack N | ack ALERT_ID")
 
+    def stop(self) -> None:
+        """End ``run`` soon (thread-safe)."""
+        self._stop.set()
+
     def run(self, *, count: int = 0, timeout_s: float = 0.0) -> int:
         """Watch until ``count`` alerts were shown, ``timeout_s`` passed, or Ctrl-C."""
         _connect(self._client, self.url)
@@ -242,12 +247,13 @@ class AlertWatcher:
             if self.stdin is not None and not self.stdin.closed:
                 threading.Thread(target=self._read_commands, daemon=True).start()
             end = time.monotonic() + timeout_s if timeout_s > 0 else None
-            while True:
+            while not self._stop.is_set():
                 if count and len(self.order) >= count:
                     return 0
                 if end is not None and time.monotonic() >= end:
                     return 0
                 time.sleep(0.05)
+            return 0
         finally:
             self._client.disconnect()
             self._client.loop_stop()
