@@ -10,7 +10,7 @@
    monitor's share is the difference.
 3. **Soak**: the monitor (pipeline, outbox, sinks) as fast as possible for ``--soak-s`` wall
    seconds on simulated scenes of 120 s with one scripted fall each. The simulator costs
-   ~6x the monitor per frame, so ``--soak-scenes`` distinct scenes are simulated once and
+   about twice the monitor per frame, so ``--soak-scenes`` distinct scenes are simulated once and
    then cycled with their timestamps shifted (the pipeline is reset between scenes, as the
    runtime does): hours of source time fit in minutes. RSS is sampled every 2000 frames; the
    slope of a line fitted over the second half is the memory growth (MB per simulated hour).

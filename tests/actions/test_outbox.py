@@ -101,3 +101,14 @@ def test_session_namespaces_the_event_id() -> None:
     p = alert_payload(a, site="home", device="r1", wall_time_s=0.0, session="S1")
     assert p["alert_id"] == "home:r1:S1:fall-3-1000"
     assert p["event_id"] == "fall-3-1000"
+
+
+def test_llm_annotation_points_at_the_global_id_of_its_alert() -> None:
+    a = Action(
+        "alert", 1.0, "LLM says", alert_id="fall-3-1000:llm", policy="llm", annotates="fall-3-1000"
+    )
+    p = alert_payload(a, site="h", device="d", wall_time_s=0.0, session="S")
+    assert p["alert_id"] == "h:d:S:fall-3-1000:llm"
+    assert p["annotates"] == "h:d:S:fall-3-1000"
+    plain = alert_payload(Action("alert", 1.0, alert_id="x"), site="h", device="d", wall_time_s=0.0)
+    assert plain["annotates"] is None

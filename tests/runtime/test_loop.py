@@ -141,6 +141,31 @@ def test_alert_is_in_the_outbox_before_delivery_with_session_id(tmp_path: Path) 
     assert "h:d:S:fall-1-5" in summary.alert_latency_s
 
 
+def test_llm_annotation_is_delivered_but_not_a_new_alert(tmp_path: Path) -> None:
+    class Annotating(FakePipeline):
+        def step(self, frame: RadarFrame, robot_state: Any = None) -> StepResult:
+            res = super().step(frame, robot_state)
+            if frame.frame_number == 8:
+                note = Action(
+                    "alert",
+                    frame.timestamp_s,
+                    "llm note",
+                    track_id=1,
+                    alert_id="fall-1-5:llm",
+                    policy="llm",
+                    annotates="fall-1-5",
+                )
+                return StepResult(decisions=(note,))
+            return res
+
+    rt, sink = _runtime(tmp_path, FakeSource(20), Annotating(alert_at=5), paced=False)
+    summary = rt.run()
+    assert [g[0] for g in sink.got] == ["h:d:S:fall-1-5", "h:d:S:fall-1-5:llm"]
+    assert summary.alerts[1]["annotates"] == "h:d:S:fall-1-5"
+    assert rt.state.alerts_raised == 1
+    assert rt.state.open_alert == "h:d:S:fall-1-5"
+
+
 def test_stop_ends_the_loop_and_closes_the_source(tmp_path: Path) -> None:
     source = FakeSource(100000, period_s=0.001)
     rt, _ = _runtime(tmp_path, source, FakePipeline(), paced=True)

@@ -51,7 +51,9 @@ def alert_payload(
         so those never collide, while a re-sent alert (from the outbox) keeps its id.
     """
     event_id = action.alert_id or fallback_alert_id(action, site=site, device=device)
-    alert_id = f"{site}:{device}:{session}:{event_id}" if session else event_id
+    prefix = f"{site}:{device}:{session}:" if session else ""
+    alert_id = prefix + event_id
+    annotates = None if action.annotates is None else prefix + action.annotates
     position = None if action.position is None else [round(float(v), 3) for v in action.position]
     evidence = {
         str(k): (float(v) if np.isfinite(float(v)) else None) for k, v in action.evidence.items()
@@ -73,6 +75,7 @@ def alert_payload(
         "evidence": evidence,
         "policy": action.policy,
         "fallback": action.fallback,
+        "annotates": annotates,
     }
 
 

@@ -282,6 +282,13 @@ class Runtime:
         if not new:
             return
         self._summary.alerts.append(payload)
+        if action.annotates is not None:
+            # An LLM annotation of an alert already raised: delivered (durably) like an
+            # alert, but it is not a new alert of the person's status.
+            log.info(
+                "alert annotated", extra={"event": "annotation", "alert_id": payload["alert_id"]}
+            )
+            return
         with self.state.lock:
             self.state.alerts_raised += 1
             self.state.open_alert = payload["alert_id"]

@@ -172,6 +172,10 @@ class AlertWatcher:
                 n = len(self.order)
             if self.json_lines:
                 self._print(json.dumps({"n": n, **data}))
+            elif data.get("annotates"):
+                ref = str(data["annotates"])
+                m = self.order.index(ref) + 1 if ref in self.order else 0
+                self._print(f"    [{n}] note on [{m}]: {data.get('message', '')}  (id {aid})")
             else:
                 self._print(
                     f"[{n}] {data.get('time', '')} {where} {str(data.get('kind')).upper()}: "
