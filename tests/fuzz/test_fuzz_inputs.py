@@ -18,7 +18,6 @@ import json
 import shutil
 import tempfile
 import warnings
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -133,15 +132,6 @@ def _load_everything(root: Path) -> int:
     return frames
 
 
-#: Exceptions the sim dataset loader (``emfall.sim.scenes.dataset``, not io's code) lets
-#: escape on damaged files, found by this test; listed so that any *other* escape fails.
-KNOWN_DATASET_ESCAPES: tuple[type[BaseException], ...] = (
-    UnicodeDecodeError,  # a manifest that is not UTF-8
-    zipfile.BadZipFile,  # a damaged .npz (np.load raises it; load catches OSError / ValueError)
-    TypeError,  # a manifest entry whose "file" is not a string
-)
-
-
 @bounded
 @given(seed=st.integers(0, 2**32 - 1), target=st.sampled_from(["manifest", "sequence"]))
 def test_dataset_loader_raises_only_dataset_error(
@@ -166,13 +156,10 @@ def test_dataset_loader_raises_only_dataset_error(
         path.write_bytes(mutate(rng, path.read_bytes()))
     messages = []
     with warnings.catch_warnings():
-        # F1 also leaves the damaged archive's file open (np.load raised inside ``with``)
-        warnings.simplefilter("ignore", ResourceWarning)
+        warnings.simplefilter("error", ResourceWarning)  # a damaged archive is closed too
         try:
             _load_everything(root)
         except DatasetError as exc:
             messages.append(str(exc))
-        except KNOWN_DATASET_ESCAPES:
-            pass  # reported to the owner: docs/reliability.md, finding F1
         gc.collect()
     assert all("\n" not in m for m in messages)

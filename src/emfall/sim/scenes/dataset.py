@@ -42,6 +42,8 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
+import zlib
 from collections.abc import Iterator
 from collections.abc import Sequence as Seq
 from dataclasses import dataclass, field
@@ -293,8 +295,19 @@ class SimDataset:
     def __init__(self, root: Path, manifest: dict[str, Any]) -> None:
         self.root = root
         self.manifest = manifest
-        self.activity_vocab: list[str] = list(manifest["vocab"]["activity"])
-        self.sequences: list[SequenceInfo] = [_info(e) for e in manifest["sequences"]]
+        try:
+            vocab = manifest["vocab"]["activity"]
+            entries = manifest["sequences"]
+        except (KeyError, TypeError) as exc:
+            raise DatasetError(
+                f"{root / 'manifest.json'} lacks vocab.activity or sequences: {exc}"
+            ) from None
+        if not isinstance(vocab, list) or not isinstance(entries, list):
+            raise DatasetError(
+                f"{root / 'manifest.json'}: vocab.activity and sequences must be lists"
+            )
+        self.activity_vocab: list[str] = [str(a) for a in vocab]
+        self.sequences: list[SequenceInfo] = [_info(e) for e in entries]
 
     def __len__(self) -> int:
         return len(self.sequences)
@@ -303,11 +316,12 @@ class SimDataset:
         info = self.sequences[index]
         path = self.root / info.file
         try:
-            with np.load(path, allow_pickle=False) as npz:
+            # the handle is ours, so a damaged archive never leaves the file open
+            with path.open("rb") as fh, np.load(fh, allow_pickle=False) as npz:
                 arrays = {k: npz[k] for k in npz.files}
         except FileNotFoundError:
             raise DatasetError(f"sequence file {path} listed in the manifest is missing") from None
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
             raise DatasetError(f"sequence file {path} is not a NumPy archive: {exc}") from None
         missing = [k for k in _REQUIRED_KEYS if k not in arrays]
         if missing:
@@ -334,13 +348,47 @@ class SimDataset:
         ]
 
 
-def _info(entry: dict[str, Any]) -> SequenceInfo:
+#: The JSON type each manifest field must have (bool is rejected where a number is expected).
+_FIELD_TYPES: dict[str, tuple[type, ...]] = {
+    "seq_id": (str,),
+    "file": (str,),
+    "label": (str,),
+    "activity": (str,),
+    "scenario_type": (str,),
+    "scene": (str,),
+    "subject_id": (str,),
+    "room_id": (str,),
+    "n_frames": (int,),
+    "frame_period_s": (int, float),
+}
+
+
+def _info(entry: object) -> SequenceInfo:
+    if not isinstance(entry, dict):
+        raise DatasetError(f"manifest entry {entry!r:.40} is not an object")
+    name = entry.get("seq_id", "?")
     known = {f for f in SequenceInfo.__dataclass_fields__ if f != "meta"}
     try:
         kwargs = {k: entry[k] for k in known}
     except KeyError as exc:
-        raise DatasetError(f"manifest entry {entry.get('seq_id', '?')} lacks {exc}") from None
-    kwargs["event_window_s"] = tuple(kwargs["event_window_s"])
+        raise DatasetError(f"manifest entry {name} lacks {exc}") from None
+    for key, types in _FIELD_TYPES.items():
+        value = kwargs[key]
+        if isinstance(value, bool) or not isinstance(value, types):
+            expected = " or ".join(t.__name__ for t in types)
+            raise DatasetError(f"manifest entry {name}: {key} = {value!r:.40}; expected {expected}")
+    if kwargs["n_frames"] < 0:
+        raise DatasetError(f"manifest entry {name}: n_frames = {kwargs['n_frames']}; expected >= 0")
+    window = kwargs["event_window_s"]
+    if (
+        not isinstance(window, list | tuple)
+        or len(window) != 2
+        or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in window)
+    ):
+        raise DatasetError(
+            f"manifest entry {name}: event_window_s = {window!r:.40}; expected [start, end] in s"
+        )
+    kwargs["event_window_s"] = (float(window[0]), float(window[1]))
     return SequenceInfo(**kwargs, meta={k: v for k, v in entry.items() if k not in known})
 
 
@@ -362,8 +410,10 @@ def load(root: str | Path) -> SimDataset:
         raise DatasetError(
             f"{manifest_path} not found; expected a directory written by 'emfall dataset make'"
         ) from None
-    except json.JSONDecodeError as exc:
-        raise DatasetError(f"{manifest_path} is not valid JSON: {exc}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise DatasetError(f"{manifest_path} is not valid JSON (UTF-8): {exc}") from None
+    if not isinstance(manifest, dict):
+        raise DatasetError(f"{manifest_path} holds a {type(manifest).__name__}; expected an object")
     if manifest.get("format") != DATASET_FORMAT:
         raise DatasetError(
             f"{manifest_path} has format {manifest.get('format')!r}; expected {DATASET_FORMAT!r}"
