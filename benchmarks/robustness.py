@@ -1,17 +1,30 @@
-"""Robustness sweep of the fall detector: mount height × down-tilt × frame period.
+"""Robustness sweep of the fall detector along the outside evaluation's axes.
 
-For every combination a small EM-Fall-Home-sim dataset is simulated with that radar
-(``[radar.mount] height_m``, ``elevation_tilt_deg``, ``[radar] frame_period_s``), run through
-``Pipeline`` (perception + the detector with the given model, trained elsewhere: the
-shipped one by default) and scored per sequence: TPR, FPR, F1 and the detection latency
-after the simulated impact, with the false alarms and misses by activity.
+Fixed radar (``robot_state=None``) at mount height {1.2, 1.7, 2.2} m × down-tilt {0, 8, 15}° ×
+frame period {0.055, 0.1} s; per mount a set of simulated falls (forward, backward, sideways,
+collapse, from sitting) and hard negatives (sit on a chair, sit fast on a sofa, squat, bend,
+lie on a bed, lie on the floor, walk, walk with a cat jumping about), each seen four ways:
 
-Prints one JSON object ``{"cells": [...]}``. Costly (minutes): run it by hand.
-``--from-dirs`` scores datasets made beforehand (each perceived with the radar its manifest
-records), e.g. by another simulator version.
+- density ``sim``: the cloud as simulated (3D People Tracking profile, about 3 points a frame);
+- density ``thin``: the same frames thinned to 1–5 points with 20 % extra empty frames
+  (``emfall.eval.sparse``, level ``1-5``, seeded), like an IWRL6432 cloud or real 3DPT after
+  a fall;
+- source ``points``: our perception on the cloud; source ``radar``: a track-only log (TI TLV
+  1010/1012 rows made from the tracks perception held on that cloud, no points) read with
+  ``perception.source = "radar"``.
 
-Run: ``PYTHONPATH=src python benchmarks/robustness.py --per-class 6 [--model m.safetensors]``
-or ``... robustness.py --from-dirs sweep/*/``.
+Each sequence runs through ``Pipeline`` as the contract calls it (config with the mount and
+frame period, ``step(frame, None)``, ``reset`` between recordings; perception and the
+detector separately, which is what ``Pipeline.step`` composes). A fall is *caught* when a
+``kind="fall"`` event is confirmed after the simulated impact − 0.5 s; a false alarm is any fall
+event in a non-fall sequence. Per cell: TPR, FPR, share of caught falls with exactly one event,
+confirmation latency after the impact (p50 / max), misses and false alarms by activity; then
+the same pooled over each axis, and overall.
+
+Prints one JSON object. The default run (18 mounts × 12 sequences × 4 variants) takes about
+8 minutes under ``nice`` on a shared 2-core machine; ``--quick`` is CI-sized (4 mounts × 5).
+
+Run: ``PYTHONPATH=src nice -n 10 python benchmarks/robustness.py [--quick] [--model M]``.
 """
 
 from __future__ import annotations
@@ -20,115 +33,238 @@ import argparse
 import dataclasses
 import itertools
 import json
-import tempfile
 import time
-from pathlib import Path
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
 
 from emfall.config import EmfallConfig
-from emfall.eval.data import load_sequence_tracks
-from emfall.eval.protocol import SequenceOutcome, detect_sequence, metrics
+from emfall.eval.robustness import (
+    perceive,
+    radar_config,
+    simulate_case,
+    sweep_specs,
+    track_only_frames,
+)
+from emfall.eval.sparse import SPARSE_LEVELS, thin_frames
+from emfall.eval.tracks import FrameTracks
 from emfall.inference.detector import FallDetector, load_detector_models
-from emfall.sim.scenes.generate import make_dataset
+from emfall.perception.stage import mount_of
+
+DENSITIES = ("sim", "thin")
+SOURCES = ("points", "radar")
+#: An event confirmed this long before the simulated impact is not a detection of it (s).
+EARLY_SLACK_S = 0.5
 
 
-def _config(height_m: float, tilt_deg: float, period_s: float, model: str) -> EmfallConfig:
-    base = EmfallConfig()
-    radar = dataclasses.replace(
-        base.radar,
-        frame_period_s=period_s,
-        mount=dataclasses.replace(base.radar.mount, height_m=height_m, elevation_tilt_deg=tilt_deg),
-    )
-    inf = base.inference
-    inf = dataclasses.replace(inf, mlp=dataclasses.replace(inf.mlp, model_path=model))
-    return dataclasses.replace(base, radar=radar, inference=inf)
+@dataclass(slots=True)
+class Perceived:
+    """One sequence as one variant sees it."""
+
+    mount: tuple[float, float, float]
+    density: str
+    source: str
+    name: str
+    is_fall: bool
+    t_impact_s: float
+    t: list[float]
+    frames: list[FrameTracks]
 
 
-def _cell(
-    h: float, tilt: float, period: float, outs: list[SequenceOutcome], started: float
-) -> dict[str, object]:
-    m = metrics(outs)
-    lat = sorted(o.latency_s for o in outs if o.is_fall and o.predicted)
+def perceive_sweep(
+    base: EmfallConfig,
+    mounts: Iterable[tuple[float, float, float]],
+    *,
+    falls: int,
+    negatives: int,
+    seed: int,
+    log: Callable[[str], None] = lambda s: None,
+) -> list[Perceived]:
+    """Simulate every case once and perceive it in the four variants."""
+    out: list[Perceived] = []
+    for h, tilt, period in mounts:
+        cfg = radar_config(base, h, tilt, period)
+        cfg_radar = dataclasses.replace(
+            cfg, perception=dataclasses.replace(cfg.perception, source="radar")
+        )
+        started = time.perf_counter()
+        cases = sweep_specs(h, tilt, period, falls=falls, negatives=negatives, seed=seed)
+        for k, case in enumerate(cases):
+            frames, t_impact = simulate_case(case, cfg)
+            t = [f.timestamp_s for f in frames]
+            for density in DENSITIES:
+                cloud = (
+                    frames
+                    if density == "sim"
+                    else list(thin_frames(frames, SPARSE_LEVELS["1-5"], seed * 1000 + k))
+                )
+                tracks = perceive(cloud, cfg)
+                log_only = track_only_frames(cloud, tracks, mount_of(cfg))
+                for source in SOURCES:
+                    tr = tracks if source == "points" else perceive(log_only, cfg_radar)
+                    out.append(
+                        Perceived(
+                            (h, tilt, period),
+                            density,
+                            source,
+                            case.name,
+                            case.is_fall,
+                            t_impact,
+                            t,
+                            tr,
+                        )
+                    )
+        log(f"mount {h} m {tilt} deg {period} s: {len(cases)} sequences, "
+            f"{time.perf_counter() - started:.1f} s")  # fmt: skip
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class Outcome:
+    """The detector's verdict on one perceived sequence."""
+
+    p: Perceived
+    caught: bool
+    events: int
+    latency_s: float
+
+
+def detect(items: Iterable[Perceived], detector: FallDetector) -> list[Outcome]:
+    """Run ``detector`` (reset before each) over every perceived sequence."""
+    out: list[Outcome] = []
+    for p in items:
+        detector.reset()
+        times: list[float] = []
+        for t, frame in zip(p.t, p.frames, strict=True):
+            times.extend(e.t_confirmed_s for e in detector.update(frame, t) if e.kind == "fall")
+        if p.is_fall:
+            after = [x for x in times if x >= p.t_impact_s - EARLY_SLACK_S]
+            lat = after[0] - p.t_impact_s if after else float("nan")
+            out.append(Outcome(p, bool(after), len(times), lat))
+        else:
+            out.append(Outcome(p, bool(times), len(times), float("nan")))
+    return out
+
+
+def summary(outs: list[Outcome]) -> dict[str, Any]:
+    """TPR, FPR, one-event share, latency, misses and false alarms of a group."""
+    falls = [o for o in outs if o.p.is_fall]
+    negs = [o for o in outs if not o.p.is_fall]
+    caught = [o for o in falls if o.caught]
+    lat = sorted(o.latency_s for o in caught)
     return {
-        "height_m": h,
-        "tilt_deg": tilt,
-        "frame_period_s": period,
-        "sequences": len(outs),
-        "tpr": round(m["tpr"], 3),
-        "fpr": round(m["fpr"], 3),
-        "f1": round(m["f1"], 3),
-        "auroc": round(m["auroc"], 3),
-        "latency_p50_s": round(lat[len(lat) // 2], 2) if lat else None,
-        "missed": sorted(o.activity for o in outs if o.is_fall and not o.predicted),
-        "false_alarms": sorted(o.activity for o in outs if not o.is_fall and o.predicted),
-        "elapsed_s": round(time.perf_counter() - started, 1),
+        "falls": len(falls),
+        "negatives": len(negs),
+        "tpr": round(len(caught) / len(falls), 3) if falls else None,
+        "fpr": round(sum(o.caught for o in negs) / len(negs), 3) if negs else None,
+        "one_event_share": round(sum(o.events == 1 for o in caught) / len(caught), 3)
+        if caught
+        else None,
+        "latency_p50_s": round(float(np.median(lat)), 2) if lat else None,
+        "latency_max_s": round(lat[-1], 2) if lat else None,
+        "missed": sorted(o.p.name for o in falls if not o.caught),
+        "false_alarms": sorted(o.p.name for o in negs if o.caught),
     }
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--per-class", type=int, default=6, help="falls and non-falls per type")
-    ap.add_argument("--seed", type=int, default=11, help="dataset seed (11)")
-    ap.add_argument("--heights", default="1.2,1.7,2.2", help="mount heights (m)")
-    ap.add_argument("--tilts", default="0,15", help="down-tilts (deg)")
-    ap.add_argument("--periods", default="0.055,0.1", help="frame periods (s)")
-    ap.add_argument("--model", default="", help="model file (default: the shipped one)")
-    ap.add_argument("--from-dirs", nargs="*", default=None, help="score these datasets instead")
-    args = ap.parse_args()
-    cells = []
-    if args.from_dirs:
-        for d in args.from_dirs:
-            started = time.perf_counter()
-            config = _config(1.1, 0.0, 0.055, args.model)  # radar replaced by the manifest's
-            datas = load_sequence_tracks(d, config, tracks="pipeline")
-            from emfall.eval.data import dataset_radar, load_dataset
-
-            radar = dataset_radar(load_dataset(d), config).radar
-            detector = FallDetector(config.inference, load_detector_models(args.model))
-            cells.append(
-                _cell(
-                    radar.mount.height_m,
-                    radar.mount.elevation_tilt_deg,
-                    radar.frame_period_s,
-                    [detect_sequence(x, detector) for x in datas],
-                    started,
-                )
-            )
-            print(json.dumps(cells[-1]), flush=True)
-        print(json.dumps({"cells": cells}, indent=1))
-        return
-    for h, tilt, period in itertools.product(
-        (float(v) for v in args.heights.split(",")),
-        (float(v) for v in args.tilts.split(",")),
-        (float(v) for v in args.periods.split(",")),
-    ):
-        started = time.perf_counter()
-        config = _config(h, tilt, period, args.model)
-        detector = FallDetector(config.inference, load_detector_models(args.model))
-        with tempfile.TemporaryDirectory() as tmp:
-            root = Path(tmp) / "ds"
-            make_dataset(root, seed=args.seed, per_class=args.per_class, workers=1, config=config)
-            datas = load_sequence_tracks(root, config, tracks="pipeline")
-        outs = [detect_sequence(d, detector) for d in datas]
-        m = metrics(outs)
-        lat = sorted(o.latency_s for o in outs if o.is_fall and o.predicted)
-        cells.append(
+def report(outs: list[Outcome]) -> dict[str, Any]:
+    """Per cell, per axis and overall."""
+    cells: dict[tuple[Any, ...], list[Outcome]] = {}
+    for o in outs:
+        cells.setdefault((*o.p.mount, o.p.density, o.p.source), []).append(o)
+    rows = []
+    for (h, tilt, period, density, source), group in cells.items():
+        rows.append(
             {
                 "height_m": h,
                 "tilt_deg": tilt,
                 "frame_period_s": period,
-                "sequences": len(outs),
-                "tpr": round(m["tpr"], 3),
-                "fpr": round(m["fpr"], 3),
-                "f1": round(m["f1"], 3),
-                "auroc": round(m["auroc"], 3),
-                "latency_p50_s": round(lat[len(lat) // 2], 2) if lat else None,
-                "missed": sorted(o.activity for o in outs if o.is_fall and not o.predicted),
-                "false_alarms": sorted(o.activity for o in outs if not o.is_fall and o.predicted),
-                "elapsed_s": round(time.perf_counter() - started, 1),
+                "density": density,
+                "source": source,
+                **summary(group),
             }
         )
-        print(json.dumps(cells[-1]), flush=True)
-    print(json.dumps({"cells": cells}, indent=1))
+    axes: dict[str, dict[str, Any]] = {}
+    for name, key in (
+        ("height_m", lambda o: o.p.mount[0]),
+        ("tilt_deg", lambda o: o.p.mount[1]),
+        ("frame_period_s", lambda o: o.p.mount[2]),
+        ("density", lambda o: o.p.density),
+        ("source", lambda o: o.p.source),
+        ("density_source", lambda o: f"{o.p.density}/{o.p.source}"),
+    ):
+        groups: dict[str, list[Outcome]] = {}
+        for o in outs:
+            groups.setdefault(str(key(o)), []).append(o)
+        axes[name] = {k: _short(summary(v)) for k, v in groups.items()}
+    by_act: dict[str, list[Outcome]] = {}
+    for o in outs:
+        by_act.setdefault(o.p.name, []).append(o)
+    activities = {
+        k: (summary(v)["tpr"] if v[0].p.is_fall else summary(v)["fpr"]) for k, v in by_act.items()
+    }
+    return {
+        "overall": _short(summary(outs)),
+        "axes": axes,
+        "activity_rate": activities,
+        "cells": rows,
+    }
+
+
+def _short(s: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in s.items() if k not in ("missed", "false_alarms")}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="CI-sized: 4 mounts x 5 sequences")
+    ap.add_argument("--falls", type=int, default=None, help="falls per mount (4; quick 2)")
+    ap.add_argument("--negatives", type=int, default=None, help="negatives per mount (8; quick 3)")
+    ap.add_argument("--seed", type=int, default=11, help="sweep seed (11)")
+    ap.add_argument("--heights", default=None, help="mount heights (m), default 1.2,1.7,2.2")
+    ap.add_argument("--tilts", default=None, help="down-tilts (deg), default 0,8,15")
+    ap.add_argument("--periods", default="0.055,0.1", help="frame periods (s)")
+    ap.add_argument("--model", default="", help="model file (default: the shipped one)")
+    args = ap.parse_args()
+    heights = args.heights or ("1.2,2.2" if args.quick else "1.2,1.7,2.2")
+    tilts = args.tilts or ("8" if args.quick else "0,8,15")
+    falls = args.falls if args.falls is not None else (2 if args.quick else 4)
+    negatives = args.negatives if args.negatives is not None else (3 if args.quick else 8)
+    mounts = list(
+        itertools.product(
+            (float(v) for v in heights.split(",")),
+            (float(v) for v in tilts.split(",")),
+            (float(v) for v in args.periods.split(",")),
+        )
+    )
+    base = EmfallConfig()
+    inf = base.inference
+    inf = dataclasses.replace(inf, mlp=dataclasses.replace(inf.mlp, model_path=args.model))
+    base = dataclasses.replace(base, inference=inf)
+    started = time.perf_counter()
+    items = perceive_sweep(
+        base,
+        mounts,
+        falls=falls,
+        negatives=negatives,
+        seed=args.seed,
+        log=lambda s: print(s, file=__import__("sys").stderr, flush=True),
+    )
+    detector = FallDetector(inf, load_detector_models(args.model))
+    outs = detect(items, detector)
+    result = {
+        "benchmark": "robustness",
+        "model": args.model or "shipped",
+        "seed": args.seed,
+        "mounts": len(mounts),
+        "falls_per_mount": falls,
+        "negatives_per_mount": negatives,
+        **report(outs),
+        "elapsed_s": round(time.perf_counter() - started, 1),
+    }
+    print(json.dumps(result, indent=1))
 
 
 if __name__ == "__main__":

@@ -666,8 +666,30 @@ class RuleConfig:
     #: frames with points, never below standing_min_m (a track born sitting or low).
     standing_window_s: float = 10.0
     standing_min_m: float = 1.0
+    #: z1 also reads the drop where it happened: the largest fall of the smoothed height
+    #: (h_avg, frames with points) within physical_drop_window_s anywhere in the candidate's
+    #: drop episode (from physical_drop_window_s before its first frame to W_h after its last)
+    #: counts as the pre-fall drop. A drop episode that ends after the descent (the MLP keeps
+    #: firing while the person lies) or starts before it no longer misses it.
+    pre_fall_on_drop: bool = True
+    #: Inside z2, the body must also have settled low: the median height of the track's
+    #: points over the last settle_window_s of the post window (at least settle_min_points of
+    #: them; else the last settle_min_points points after the drop; else the coasting track's
+    #: last height) below height_threshold_m. Pooled over time, so 1-5 point clouds and empty
+    #: frames still give a height; a sit, a squat or a bed that ends above h_th is rejected
+    #: even when silence filled R_h.
+    use_settled: bool = True
+    settle_window_s: float = 1.0
+    settle_min_points: int = 3
+    #: After a drop of at least this much (m; 0 = off), a settle window with fewer than
+    #: settle_min_points points leaves the settled height unknown (the test is skipped and
+    #: R_h decides): the body left the cloud, or the bottom of the field of view, low.
+    settle_vanish_drop_m: float = 0.0
 
     def __post_init__(self) -> None:
+        _in_range("settle_window_s", self.settle_window_s, 0.05, 30.0)
+        _in_range("settle_min_points", self.settle_min_points, 1, 1000)
+        _in_range("settle_vanish_drop_m", self.settle_vanish_drop_m, 0.0, 3.0)
         _in_range("tau_dh_m", self.tau_dh_m, 0.0, 3.0)
         _in_range("tau_w_m", self.tau_w_m, 0.0, 5.0)
         _in_range("tau_r", self.tau_r, 0.0, 1.0)

@@ -39,6 +39,16 @@ def register(sub: Any) -> argparse.ArgumentParser:
         default="pipeline",
         help="tracks from the real perception (default) or from the simulator's truth",
     )
+    p.add_argument(
+        "--thin",
+        default="",
+        metavar="LEVEL",
+        help=(
+            "also train on every training sequence thinned to a sparse cloud first "
+            "(emfall.eval.sparse level, e.g. 1-5: 1-5 points a frame, extra empty frames; "
+            "seeded per sequence); validation stays as simulated"
+        ),
+    )
     add_config_argument(p)
     p.set_defaults(func=run)
     return p
@@ -65,6 +75,23 @@ def run(args: argparse.Namespace) -> int:
     )
     inf = config.inference
     train, val = holdout(datas, inf.mlp.seed)
+    if args.thin:
+        from emfall.errors import ConfigError
+        from emfall.eval.sparse import SPARSE_LEVELS
+
+        if args.thin not in SPARSE_LEVELS:
+            raise ConfigError(
+                f"argument --thin must be one of {', '.join(SPARSE_LEVELS)}; got {args.thin!r}"
+            )
+        keep = {d.info.seq_id for d in train}
+        thinned = load_sequence_tracks(
+            args.dataset,
+            config,
+            tracks=args.tracks,
+            progress=lambda it, n: progress(it, total=n, label=f"perception, thinned {args.thin}"),
+            thin=SPARSE_LEVELS[args.thin],
+        )
+        train = [*train, *(d for d in thinned if d.info.seq_id in keep)]
     rows = training_rows(train, inf, "points")
     print(
         f"{len(train)} training and {len(val)} validation sequences; "
@@ -87,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
         "dataset": str(ds.manifest.get("name", "")),
         "dataset_generator": ds.manifest.get("generator", {}),
         "tracks": args.tracks,
+        "thin": args.thin,
         "seed": inf.mlp.seed,
         "inference_config": config_to_dict(inf),
         "train_sequences": [d.info.seq_id for d in train],

@@ -54,8 +54,13 @@ def load_sequence_tracks(
     *,
     tracks: TrackSourceName = "pipeline",
     progress: ProgressFn | None = None,
+    thin: Any = None,
 ) -> list[SequenceTracks]:
-    """Every sequence of the dataset at ``root`` with the tracks ``tracks`` gives."""
+    """Every sequence of the dataset at ``root`` with the tracks ``tracks`` gives.
+
+    ``thin`` (pipeline tracks only): an ``emfall.eval.sparse.ThinningSpec``; each cloud is
+    thinned (seeded per sequence) before perception.
+    """
     ds = load_dataset(root)
     if tracks == "oracle" and not hasattr(ds, "manifest"):
         from emfall.errors import DatasetError
@@ -65,7 +70,11 @@ def load_sequence_tracks(
             "use --tracks pipeline"
         )
     config = dataset_radar(ds, config)
-    source = pipeline_tracks if tracks == "pipeline" else oracle_tracks
+    source: Any = pipeline_tracks if tracks == "pipeline" else oracle_tracks
+    if thin is not None and tracks == "pipeline":
+        import functools
+
+        source = functools.partial(pipeline_tracks, thin=thin)
     it: Iterable[Any] = iter(ds)
     if progress is not None:
         it = progress(it, len(ds))

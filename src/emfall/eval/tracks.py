@@ -114,16 +114,27 @@ def sequence_tracks(seq: Any, config: EmfallConfig, source: TrackSource) -> Sequ
     )
 
 
-def pipeline_tracks(seq: Any, config: EmfallConfig) -> list[FrameTracks]:
-    """Tracks out of ``Pipeline`` (perception only) for every frame of ``seq``."""
+def pipeline_tracks(seq: Any, config: EmfallConfig, thin: Any = None) -> list[FrameTracks]:
+    """Tracks out of ``Pipeline`` (perception only) for every frame of ``seq``.
+
+    ``thin``: an ``emfall.eval.sparse.ThinningSpec`` to thin the cloud first (seeded by the
+    sequence's id, so the same sequence is always thinned alike), or None.
+    """
     from emfall.pipeline import Pipeline
 
     cfg = dataclasses.replace(
         config, inference=dataclasses.replace(config.inference, enabled=False)
     )
     pipe = Pipeline.from_config(cfg)
+    frames: Any = seq.radar_frames()
+    if thin is not None:
+        import zlib
+
+        from emfall.eval.sparse import thin_frames
+
+        frames = thin_frames(frames, thin, zlib.crc32(str(seq.info.seq_id).encode()))
     out: list[FrameTracks] = []
-    for frame, state in zip(seq.radar_frames(), seq.robot_states(), strict=True):
+    for frame, state in zip(frames, seq.robot_states(), strict=True):
         out.append(tuple(pipe.step(frame, state).tracks))
     return out
 

@@ -53,7 +53,14 @@ from emfall.config import InferenceConfig
 from emfall.errors import ConfigError
 from emfall.inference.features import FeatureMode, TrackFeatureState
 from emfall.inference.mlp import DropMLP, load_models
-from emfall.inference.rule import StageValues, decide, drop_span_value, post_fall_values
+from emfall.inference.rule import (
+    StageValues,
+    decide,
+    drop_span,
+    drop_span_value,
+    post_fall_values,
+    settled_height,
+)
 from emfall.types import FallEvent, Track
 
 __all__ = ["DEFAULT_MODEL", "FallDetector", "default_model_path", "load_detector_models"]
@@ -109,8 +116,10 @@ class _TrackState:
     ep_physical: bool = False
     phys_prev: bool = False
     ep_drop_m: float = 0.0
-    # per frame: t, h_avg, fresh (the physical drop trigger and the standing height)
+    # per frame: t, h_avg, fresh (the physical drop trigger, z1's drop and the standing height)
     heights: deque[tuple[float, float, bool]] = field(default_factory=deque)
+    # per frame with evidence: t, the heights of its points (track-only: the updated centre)
+    points_z: deque[tuple[float, F64]] = field(default_factory=deque)
     candidates: list[_Candidate] = field(default_factory=list)
     alive: bool = True
     probability: float = 0.0
@@ -226,6 +235,12 @@ class FallDetector:
             # height at the track's last update ("the coasting track's last height").
             fh = min(fh, st.last_update_z)
         st.hist.append((t, float(f[1]), fh, float(f[3]), fresh, p))
+        if st.mode == "points":
+            if tr.points.shape[0]:
+                st.points_z.append((t, np.asarray(tr.points["z"], dtype=np.float64)))
+        elif tr.time_since_update_s == 0.0:
+            st.points_z.append((t, np.array([float(tr.state[2])])))
+        self._record_height(st, t)
         self._trim(st, t)
         st.position = np.asarray(tr.state[:3], dtype=np.float64)
         fallen = self._fallen_of(tr.track_id)
@@ -266,6 +281,17 @@ class FallDetector:
             st.ep_physical = st.ep_physical or physical
             st.ep_drop_m = max(st.ep_drop_m, drop_m if physical else 0.0)
 
+    def _record_height(self, st: _TrackState, t: float) -> None:
+        """Keep this frame's ``h_avg`` (the standing height, the physical trigger, z1)."""
+        h_now = st.features.h_avg
+        if h_now != h_now:
+            return
+        hs = st.heights
+        hs.append((t, h_now, st.features.height_age_s == 0.0))
+        keep = max(self.config.rule.standing_window_s, self._keep_s)
+        while hs and hs[0][0] < t - keep:
+            hs.popleft()
+
     def _physical_drop(self, st: _TrackState, t: float) -> float:
         """The drop (m) when ``h_avg`` (frames with points only) fell by
         ``physical_drop_fraction`` of the standing height within ``physical_drop_window_s``
@@ -273,12 +299,9 @@ class FallDetector:
         rule = self.config.rule
         fresh = st.features.height_age_s == 0.0
         h_now = st.features.h_avg
-        if h_now != h_now:
+        if h_now != h_now or not st.heights or st.heights[-1][0] != t:
             return 0.0
-        hs = st.heights
-        hs.append((t, h_now, fresh))
-        while hs and hs[0][0] < t - rule.standing_window_s:
-            hs.popleft()
+        hs = [r for r in st.heights if r[0] >= t - rule.standing_window_s]
         standing = [h for (_t, h, fr) in hs if fr]
         ref = max(float(np.percentile(standing, 90.0)) if standing else 0.0, rule.standing_min_m)
         if not fresh:
@@ -303,6 +326,33 @@ class FallDetector:
     def _trim(self, st: _TrackState, t: float) -> None:
         while st.hist and st.hist[0][0] < t - self._keep_s:
             st.hist.popleft()
+        while st.points_z and st.points_z[0][0] < t - self._keep_s:
+            st.points_z.popleft()
+
+    def _drop_span(self, st: _TrackState, cand: _Candidate, lag: float) -> float:
+        """z1's drop: the largest fall of ``h_avg`` (frames with points) within
+        ``physical_drop_window_s`` for window ends anywhere in the candidate's episode."""
+        rows = [(tt, h) for (tt, h, fr) in st.heights if fr]
+        if len(rows) < 2:
+            return 0.0
+        a = np.array(rows, dtype=np.float64)
+        t_from = cand.t_start if cand.t_start == cand.t_start else cand.t_f
+        window = self.config.rule.physical_drop_window_s
+        return drop_span(a[:, 0], a[:, 1], t_from, cand.t_f + lag, window)
+
+    def _settled(
+        self, st: _TrackState, cand: _Candidate, t: float, fallback: float, vanished: bool
+    ) -> float:
+        """The settled post-drop height (``rule.settled_height``) at time ``t``."""
+        rule = self.config.rule
+        if st.points_z:
+            tz = np.concatenate([np.full(z.shape[0], tt) for tt, z in st.points_z])
+            z = np.concatenate([z for _tt, z in st.points_z])
+        else:
+            tz = z = np.zeros(0)
+        return settled_height(
+            tz, z, cand.t_f, t, rule.settle_window_s, rule.settle_min_points, fallback, vanished
+        )
 
     def _arrays(self, st: _TrackState) -> tuple[F64, F64, F64, F64, NDArray[np.bool_]]:
         h = np.array([r[:4] for r in st.hist], dtype=np.float64).reshape(-1, 4)
@@ -349,6 +399,9 @@ class FallDetector:
                 rule.silent_down_below_m,
                 rule.fresh_check_min_frames,
             )
+            fallback = float(fh[-1]) if fh.shape[0] else float("nan")
+            span = self._drop_span(st, cand, lag) if rule.pre_fall_on_drop else 0.0
+            vanished = 0.0 < rule.settle_vanish_drop_m <= max(span, cand.drop_m)
             values = StageValues(
                 cand.p_peak,
                 cand.H_avg,
@@ -358,6 +411,10 @@ class FallDetector:
                 n_fresh,
                 physical=cand.physical,
                 drop_m=cand.drop_m,
+                drop_span_m=span,
+                settled_m=self._settled(st, cand, t, fallback, vanished)
+                if rule.use_settled
+                else float("nan"),
             )
             verdict = decide(
                 values, rule, drop_threshold=self._threshold, width_available=st.mode == "points"
@@ -391,6 +448,8 @@ class FallDetector:
                         "latency_s": t - cand.t_f,
                         "physical": float(values.physical),
                         "drop_m": values.drop_m,
+                        "drop_span_m": values.drop_span_m,
+                        "settled_m": values.settled_m,
                         "track_only": float(st.mode == "track"),
                     },
                     kind="fall",

@@ -52,9 +52,11 @@ __all__ = [
     "RuleDecision",
     "StageValues",
     "decide",
+    "drop_span",
     "drop_span_value",
     "post_fall_values",
     "pre_fall_value",
+    "settled_height",
 ]
 
 F64 = NDArray[np.float64]
@@ -74,6 +76,12 @@ class StageValues:
     physical: bool = False
     #: Its largest drop of ``h_avg`` (m); 0 when it did not fire.
     drop_m: float = 0.0
+    #: The largest drop of the smoothed height within ``physical_drop_window_s`` anywhere in
+    #: the candidate's drop episode (m; 0 when unknown): the drop that raised the candidate,
+    #: read where it happened (``drop_span``).
+    drop_span_m: float = 0.0
+    #: The settled post-drop height (m above the floor; NaN when unknown): ``settled_height``.
+    settled_m: float = float("nan")
 
 
 @dataclass(frozen=True, slots=True)
@@ -109,6 +117,60 @@ def drop_span_value(t: F64, dh: F64, t_from: float, t_to: float, pre_window_s: f
     """
     ends = [e for e in t[(t >= t_from) & (t <= t_to)]] or [t_to]
     return min(pre_fall_value(t, dh, float(e), pre_window_s) for e in [*ends, t_to])
+
+
+def drop_span(t: F64, h: F64, t_from: float, t_to: float, window_s: float) -> float:
+    """The largest fall of ``h`` within ``window_s``, for window ends in ``[t_from, t_to]``.
+
+    ``t`` ``(F,)`` increasing times of frames with points and ``h`` ``(F,)`` their smoothed
+    height (``h_avg``). For each end ``t_e`` in the range: ``max(h over [t_e - window_s, t_e])
+    - h(t_e)``; the largest of those (0 when the range holds no frame). This is the size of the
+    descent that raised a candidate, read wherever in its episode it happened, so neither an
+    early nor a late episode end misses it.
+    """
+    ends = np.flatnonzero((t >= t_from) & (t <= t_to))
+    best = 0.0
+    for i in ends:
+        lo = int(np.searchsorted(t, t[i] - window_s, side="left"))
+        d = float(np.max(h[lo : i + 1]) - h[i])
+        if d > best:
+            best = d
+    return best
+
+
+def settled_height(
+    t: F64,
+    z: F64,
+    t_from: float,
+    t_to: float,
+    window_s: float,
+    min_points: int,
+    fallback_m: float,
+    vanished: bool = False,
+) -> float:
+    """The height the body settled at after a drop (m above the floor).
+
+    ``t`` ``(P,)`` and ``z`` ``(P,)``: time and height of every point the track produced
+    (oldest first; in track-only mode, of every centre update). The median ``z`` of the
+    points in ``(t_to - window_s, t_to]``; when fewer than ``min_points`` arrived there, the
+    median of the last ``min_points`` points after ``t_from`` (what the body showed last after
+    the drop, pooled over time, never a single frame). With fewer than ``min_points`` points
+    after ``t_from`` at all, ``fallback_m`` (the coasting track's last height): silence after
+    the drop neither confirms a fall nor vetoes it on its own. With ``vanished`` (the caller
+    saw a large descent) and fewer than ``min_points`` points in the late window, NaN: the
+    body left the cloud (or the field of view) low after a large drop, the height is unknown
+    and the other post-fall evidence decides.
+    """
+    after = t > t_from
+    late = after & (t > t_to - window_s) & (t <= t_to)
+    if int(np.count_nonzero(late)) >= max(min_points, 1):
+        return float(np.median(z[late]))
+    if vanished:
+        return float("nan")
+    post = z[after & (t <= t_to)]
+    if post.shape[0] >= max(min_points, 1):
+        return float(np.median(post[-max(min_points, 1) :]))
+    return float(fallback_m)
 
 
 def post_fall_values(
@@ -190,12 +252,17 @@ def decide(
         # reading of it on the H_avg window (which a late or early t_f may miss).
         if values.physical:
             margin = max(margin, values.drop_m - config.tau_dh_m)
+        if config.pre_fall_on_drop:
+            margin = max(margin, values.drop_span_m - config.tau_dh_m)
         z1 = margin > 0.0
         soft.append(_soft(margin, 0.1))
     z2 = True
     if config.use_post_fall:
         r_ok = values.R_h > config.tau_r
         soft.append(_soft(values.R_h - config.tau_r, 0.05))
+        if config.use_settled and values.settled_m == values.settled_m:
+            r_ok = r_ok and values.settled_m < config.height_threshold_m
+            soft.append(_soft(config.height_threshold_m - values.settled_m, 0.05))
         w_ok = True
         if config.use_width and width_available:
             w_ok = values.W_max > config.tau_w_m
