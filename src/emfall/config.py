@@ -672,6 +672,13 @@ class RuleConfig:
     #: counts as the pre-fall drop. A drop episode that ends after the descent (the MLP keeps
     #: firing while the person lies) or starts before it no longer misses it.
     pre_fall_on_drop: bool = True
+    #: That drop counts only when it starts at or above this height (m above the floor): a
+    #: person standing, walking (mean point height p10 0.91 m, calibration.md D) or seated
+    #: high; a pet jumping off a sofa drops half a metre too, from below it.
+    drop_min_start_m: float = 0.8
+    #: A track opens a drop episode only after it has been human this long without a break
+    #: (s): a pet's track that the non-human filter briefly calls human does not.
+    min_human_s: float = 1.0
     #: Inside z2, the body must also have settled low: the median height of the track's
     #: points over the last settle_window_s of the post window (at least settle_min_points of
     #: them; else the last settle_min_points points after the drop; else the coasting track's
@@ -688,6 +695,8 @@ class RuleConfig:
 
     def __post_init__(self) -> None:
         _in_range("settle_window_s", self.settle_window_s, 0.05, 30.0)
+        _in_range("drop_min_start_m", self.drop_min_start_m, 0.0, 3.0)
+        _in_range("min_human_s", self.min_human_s, 0.0, 60.0)
         _in_range("settle_min_points", self.settle_min_points, 1, 1000)
         _in_range("settle_vanish_drop_m", self.settle_vanish_drop_m, 0.0, 3.0)
         _in_range("tau_dh_m", self.tau_dh_m, 0.0, 3.0)

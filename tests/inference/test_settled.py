@@ -112,3 +112,24 @@ def test_sit_then_silence_is_not_a_fall() -> None:
 def test_pet_with_a_fall_profile_never_alarms() -> None:
     frames = person_tracks(fall_profile(3.0), 12.0, is_human=False, points_per_frame=1)
     assert _falls(_detector(), frames) == []
+
+
+def test_a_track_human_only_just_before_the_drop_opens_none() -> None:
+    frames = person_tracks(fall_profile(3.0), 12.0)
+    late = [
+        (t, tuple(dataclasses.replace(tr, is_human=t >= 2.8) for tr in trs)) for t, trs in frames
+    ]
+    # human 0.2 s before the descent: with a 2 s minimum no episode may open in time
+    assert _falls(_detector(min_human_s=2.0), late) == []
+    assert len(_falls(_detector(min_human_s=0.0), late)) == 1
+    early = [
+        (t, tuple(dataclasses.replace(tr, is_human=t >= 0.5) for tr in trs)) for t, trs in frames
+    ]
+    assert len(_falls(_detector(min_human_s=2.0), early)) == 1
+
+
+def test_drop_span_ignores_descents_from_below_the_start_height() -> None:
+    t = np.arange(0.0, 4.0, 0.1)
+    h = np.where(t < 2.0, 0.7, 0.1)  # a 0.6 m drop from knee height (a pet off a sofa)
+    assert drop_span(t, h, 1.5, 3.0, 1.5, min_start=0.8) == 0.0
+    assert drop_span(t, h, 1.5, 3.0, 1.5) == pytest.approx(0.6)

@@ -124,6 +124,8 @@ class _TrackState:
     alive: bool = True
     probability: float = 0.0
     last_update_z: float = float("nan")
+    # since when the track has been human without a break (NaN: not human now)
+    human_since: float = float("nan")
 
 
 @dataclass(slots=True)
@@ -270,7 +272,12 @@ class FallDetector:
         # still holds must not stretch the episode (and t_f) past the descent
         physical = drop_m > 0.0 and not st.phys_prev
         st.phys_prev = drop_m > 0.0
-        if (d or physical) and tr.is_human:
+        if not tr.is_human:
+            st.human_since = float("nan")
+        elif st.human_since != st.human_since:
+            st.human_since = t
+        human = tr.is_human and t - st.human_since >= rule.min_human_s
+        if (d or physical) and human:
             if not st.ep_open:
                 st.ep_open, st.ep_peak = True, 0.0
                 st.ep_physical, st.ep_drop_m = False, 0.0
@@ -337,8 +344,11 @@ class FallDetector:
             return 0.0
         a = np.array(rows, dtype=np.float64)
         t_from = cand.t_start if cand.t_start == cand.t_start else cand.t_f
-        window = self.config.rule.physical_drop_window_s
-        return drop_span(a[:, 0], a[:, 1], t_from, cand.t_f + lag, window)
+        rule = self.config.rule
+        window = rule.physical_drop_window_s
+        return drop_span(
+            a[:, 0], a[:, 1], t_from, cand.t_f + lag, window, min_start=rule.drop_min_start_m
+        )
 
     def _settled(
         self, st: _TrackState, cand: _Candidate, t: float, fallback: float, vanished: bool

@@ -119,20 +119,26 @@ def drop_span_value(t: F64, dh: F64, t_from: float, t_to: float, pre_window_s: f
     return min(pre_fall_value(t, dh, float(e), pre_window_s) for e in [*ends, t_to])
 
 
-def drop_span(t: F64, h: F64, t_from: float, t_to: float, window_s: float) -> float:
+def drop_span(
+    t: F64, h: F64, t_from: float, t_to: float, window_s: float, *, min_start: float = 0.0
+) -> float:
     """The largest fall of ``h`` within ``window_s``, for window ends in ``[t_from, t_to]``.
 
     ``t`` ``(F,)`` increasing times of frames with points and ``h`` ``(F,)`` their smoothed
     height (``h_avg``). For each end ``t_e`` in the range: ``max(h over [t_e - window_s, t_e])
     - h(t_e)``; the largest of those (0 when the range holds no frame). This is the size of the
     descent that raised a candidate, read wherever in its episode it happened, so neither an
-    early nor a late episode end misses it.
+    early nor a late episode end misses it. Only descents that start at or above
+    ``min_start`` (m) count: a pet jumping off a sofa drops half a metre too, from knee height.
     """
     ends = np.flatnonzero((t >= t_from) & (t <= t_to))
     best = 0.0
     for i in ends:
         lo = int(np.searchsorted(t, t[i] - window_s, side="left"))
-        d = float(np.max(h[lo : i + 1]) - h[i])
+        top = float(np.max(h[lo : i + 1]))
+        if top < min_start:
+            continue
+        d = top - float(h[i])
         if d > best:
             best = d
     return best
