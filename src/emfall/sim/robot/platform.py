@@ -27,6 +27,7 @@ path in ``emfall.sim.robot.trajectory``.
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import numpy as np
@@ -36,7 +37,7 @@ from emfall.config import MountConfig
 from emfall.errors import ConfigError
 from emfall.geometry import RadarMount, make_transform, rot_z, se2_transform
 from emfall.sim.robot.platform_params import GaitBob, OdometryDrift, PlatformLimits
-from emfall.sim.robot.trajectory import PathTrajectory, wrap_angle
+from emfall.sim.robot.trajectory import PathTrajectory
 from emfall.types import RobotState
 
 __all__ = ["Platform"]
@@ -45,6 +46,11 @@ F64 = NDArray[np.float64]
 
 #: Integration sub-step (s).
 SUBSTEP_S = 0.005
+
+
+def _wrap(a: float) -> float:
+    """``a`` wrapped into [-pi, pi) (the scalar form of ``wrap_angle``)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 Mode = Literal["fixed", "path", "command"]
@@ -220,56 +226,56 @@ class Platform:
             self._substep(dt)
 
     def _substep(self, dt: float) -> None:
+        # Scalar float arithmetic (math, not numpy): called every 5 ms of simulated time.
         t_new = self._t + dt
         if self.mode == "path" and self.path is not None:
             x, y, yaw, vx, vy, wz = self.path.pose_twist(t_new)
             self._pose[:] = (x, y, yaw)
             self._twist[:] = (vx, vy, wz)
-            used = self._twist.copy()
+            ux, uy, uw = float(vx), float(vy), float(wz)
         else:
             lim = self.limits
-            dv = self._cmd[:2] - self._twist[:2]
-            n = float(np.hypot(dv[0], dv[1]))
+            tx, ty, tw = float(self._twist[0]), float(self._twist[1]), float(self._twist[2])
+            dvx = float(self._cmd[0]) - tx
+            dvy = float(self._cmd[1]) - ty
+            n = math.hypot(dvx, dvy)
             max_dv = lim.max_accel_mps2 * dt
             if n > max_dv:
-                dv *= max_dv / n
-            dw = float(
-                np.clip(
-                    self._cmd[2] - self._twist[2],
-                    -lim.max_yaw_accel_rps2 * dt,
-                    lim.max_yaw_accel_rps2 * dt,
-                )
-            )
-            old = self._twist.copy()
-            self._twist[:2] += dv
-            self._twist[2] += dw
-            mid = 0.5 * (old + self._twist)
-            used = mid
-            yaw_mid = self._pose[2] + 0.5 * mid[2] * dt
-            c, s = np.cos(yaw_mid), np.sin(yaw_mid)
-            self._pose[0] += (c * mid[0] - s * mid[1]) * dt
-            self._pose[1] += (s * mid[0] + c * mid[1]) * dt
-            self._pose[2] = wrap_angle(self._pose[2] + mid[2] * dt)
+                f = max_dv / n
+                dvx *= f
+                dvy *= f
+            a = lim.max_yaw_accel_rps2 * dt
+            dw = min(max(float(self._cmd[2]) - tw, -a), a)
+            nx, ny, nw = tx + dvx, ty + dvy, tw + dw
+            self._twist[0], self._twist[1], self._twist[2] = nx, ny, nw
+            ux, uy, uw = 0.5 * (tx + nx), 0.5 * (ty + ny), 0.5 * (tw + nw)
+            px, py, pyaw = float(self._pose[0]), float(self._pose[1]), float(self._pose[2])
+            yaw_mid = pyaw + 0.5 * uw * dt
+            c, s = math.cos(yaw_mid), math.sin(yaw_mid)
+            self._pose[0] = px + (c * ux - s * uy) * dt
+            self._pose[1] = py + (s * ux + c * uy) * dt
+            self._pose[2] = _wrap(pyaw + uw * dt)
         self._t = t_new
-        speed = float(np.hypot(self._twist[0], self._twist[1]))
         if self.bob is not None:
+            speed = math.hypot(float(self._twist[0]), float(self._twist[1]))
             amp, freq = self.bob.amplitude_and_freq(speed)
             self._bob_amp = amp
-            self._bob_omega = 2.0 * np.pi * freq
-            self._bob_phase = (self._bob_phase + self._bob_omega * dt) % (2.0 * np.pi)
-        moving = float(np.hypot(used[0], used[1])) > 1e-6 or abs(used[2]) > 1e-6
-        if moving:
+            self._bob_omega = 2.0 * math.pi * freq
+            self._bob_phase = (self._bob_phase + self._bob_omega * dt) % (2.0 * math.pi)
+        if math.hypot(ux, uy) > 1e-6 or abs(uw) > 1e-6:
             d = self.drift
-            v = used.copy()
+            vx_o, vy_o, vw_o = ux, uy, uw
             if d is not None:
-                v[:2] *= 1.0 + d.linear_scale_error
-                v[:2] += self.rng.normal(0.0, d.linear_noise_mps, 2)
-                v[2] += d.yaw_rate_bias_rps + self.rng.normal(0.0, d.yaw_rate_noise_rps)
-            yaw_mid = self._odom[2] + 0.5 * v[2] * dt
-            c, s = np.cos(yaw_mid), np.sin(yaw_mid)
-            self._odom[0] += (c * v[0] - s * v[1]) * dt
-            self._odom[1] += (s * v[0] + c * v[1]) * dt
-            self._odom[2] = wrap_angle(self._odom[2] + v[2] * dt)
+                noise = self.rng.normal(0.0, d.linear_noise_mps, 2)
+                vx_o = vx_o * (1.0 + d.linear_scale_error) + float(noise[0])
+                vy_o = vy_o * (1.0 + d.linear_scale_error) + float(noise[1])
+                vw_o += d.yaw_rate_bias_rps + float(self.rng.normal(0.0, d.yaw_rate_noise_rps))
+            ox, oy, oyaw = float(self._odom[0]), float(self._odom[1]), float(self._odom[2])
+            yaw_mid = oyaw + 0.5 * vw_o * dt
+            c, s = math.cos(yaw_mid), math.sin(yaw_mid)
+            self._odom[0] = ox + (c * vx_o - s * vy_o) * dt
+            self._odom[1] = oy + (s * vx_o + c * vy_o) * dt
+            self._odom[2] = _wrap(oyaw + vw_o * dt)
 
     # ------------------------------------------------------------------ outputs
 
