@@ -7,7 +7,7 @@ from typing import Any
 
 import pytest
 from decision_fixtures import fall, inp, plan, target
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from emfall.decision import (
@@ -140,6 +140,7 @@ finite = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False)
     height=st.none() | st.floats(min_value=0.0, max_value=3.0),
     t=finite,
 )
+@example(pos=(0.0, 0.0, 0.0625), vel=(0.0, 0.0, 0.0), height=None, t=0.0)  # half-even rounding
 def test_round_trip_is_stable_under_rounding(
     pos: tuple[float, float, float],
     vel: tuple[float, float, float],
@@ -153,4 +154,6 @@ def test_round_trip_is_stable_under_rounding(
     )
     once = DecisionInput.from_dict(x.to_dict()).to_dict()
     assert DecisionInput.from_dict(once).to_dict() == once
-    assert once["target"]["position_m"] == pytest.approx(list(pos), abs=5e-4)
+    assert once["target"]["position_m"] == pytest.approx(
+        list(pos), abs=5e-4 + 1e-9
+    )  # half a mm, plus float slack (0.0625 -> 0.062)
