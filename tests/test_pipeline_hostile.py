@@ -161,17 +161,13 @@ def test_odometry_that_jumps_or_stops_is_counted_not_raised(
     assert events == 0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="finding F2 (inference / perception owners): 750 uniform clutter points a frame "
-    "give a confirmed track whose height 'drops' and a fall event at t = 3.08 s "
-    "(p_drop 0.95); remove this mark when fixed",
-)
-def test_750_point_clutter_for_3_s_gives_no_fall() -> None:
+def test_750_point_clutter_for_10_s_gives_no_fall() -> None:
+    # finding F2 of docs/reliability.md: once a phantom fall at 3 s (p_drop 0.95); fixed by
+    # the inference gate that opens a drop episode only on a track human for min_human_s
     rng = np.random.default_rng(3)
 
     def crowd() -> Frames:
-        for k in range(60):
+        for k in range(180):
             pts = np.zeros(750, POINT_DTYPE)
             pts["x"] = rng.uniform(-4, 4, 750)
             pts["y"] = rng.uniform(0.5, 8, 750)
