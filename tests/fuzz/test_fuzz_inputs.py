@@ -56,6 +56,17 @@ def test_framestream_survives_hostile_streams_in_any_chunking(seed: int, demo: s
     assert valid <= set(got)
 
 
+@pytest.mark.parametrize("demo", DEMOS)
+def test_unmutated_frames_round_trip(demo: str) -> None:
+    # the fuzz inputs start from frames the stream reads back whole, one by one, with no loss
+    rng = np.random.default_rng(3)
+    data = b"".join(valid_frame(rng, k, demo) for k in range(5))
+    fs = FrameStream()
+    frames = fs.feed(data) + fs.flush()
+    assert [f.frame_number for f in frames] == list(range(5))
+    assert fs.frames_bad == fs.bytes_dropped == 0
+
+
 @bounded
 @given(seed=st.integers(0, 2**32 - 1), demo=st.sampled_from(DEMOS))
 def test_decode_frame_raises_only_frame_decode_error(seed: int, demo: str) -> None:
