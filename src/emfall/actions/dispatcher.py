@@ -10,6 +10,14 @@ delivered when it was killed (they are sent again; receivers de-duplicate on ``a
 
 A failing sink never stops the loop or the other sinks; its error is logged once per outage
 and kept in the outbox row.
+
+A failing outbox (disk full, file removed, I/O error) never stops delivery either: an alert
+that cannot be stored is delivered at once through every sink (one critical log line) and
+kept in memory; it is stored — with the sinks that already have it marked delivered — as
+soon as the outbox can be written again, so a sink that failed then is retried from the
+outbox. A delivery whose "delivered" mark cannot be written is remembered in memory (not
+sent again every second) until the mark can be written. ``outbox_error`` says what is wrong
+while it lasts (the status line and the MQTT status show it).
 """
 
 from __future__ import annotations
@@ -27,6 +35,9 @@ from emfall.errors import DeliveryError, OutboxError
 __all__ = ["AlertDispatcher", "retry_delay_s"]
 
 log = logging.getLogger(__name__)
+
+#: Alerts kept in memory at most while the outbox cannot be written.
+_MAX_UNSTORED = 10_000
 
 
 def retry_delay_s(attempts: int, initial_s: float, max_s: float) -> float:
@@ -77,6 +88,17 @@ class AlertDispatcher:
         self._failing: dict[str, str] = {}
         self.delivered = dict.fromkeys(names, 0)
         self.failures = dict.fromkeys(names, 0)
+        # Outbox faults: alerts not stored yet (payload, sinks that already have it), and
+        # deliveries whose "delivered" mark is not written yet (per sink: seq numbers).
+        self._outbox_lock = threading.Lock()
+        self._unstored: list[tuple[dict[str, Any], tuple[str, ...]]] = []
+        self._unmarked: dict[str, set[int]] = {n: set() for n in names}
+        self._last_restore = 0.0
+        #: The outbox's current error (``None`` while it works).
+        self.outbox_error: str | None = None
+        #: Outbox operations that failed, and alerts delivered directly because of it.
+        self.outbox_failures = 0
+        self.direct_deliveries = 0
 
     def start(self) -> None:
         """Start one worker thread per sink (pending alerts of a previous run go first)."""
@@ -94,27 +116,85 @@ class AlertDispatcher:
         """Store ``payload`` (committed on return) and wake the sinks; False if already known.
 
         If the outbox cannot be written (disk full, file removed), the alert is not dropped:
-        it is delivered at once, synchronously, through every sink (no retry), and the
-        failure is logged as critical.
+        it is delivered at once, synchronously, through every sink, the failure is logged as
+        critical, and the alert is stored later when the outbox works again (see the module
+        docstring).
         """
+        self._restore(force=True)
         try:
             new = self.outbox.put(payload, [s.name for s in self.sinks])
         except OutboxError as exc:
+            self._outbox_failed(exc)
             log.critical(
                 "alert outbox failed (%s): delivering %s directly", exc, payload.get("alert_id")
             )
-            self._deliver_direct(payload)
+            got = self._deliver_direct(payload)
+            with self._outbox_lock:
+                self._unstored.append((payload, got))
+                if len(self._unstored) > _MAX_UNSTORED:
+                    lost = self._unstored.pop(0)[0]
+                    log.critical(
+                        "alert %s dropped from memory: the outbox has been failing for %d alerts",
+                        lost.get("alert_id"),
+                        _MAX_UNSTORED,
+                    )
             return True
+        self._outbox_ok()
         with self._wake:
             self._wake.notify_all()
         return new
 
-    def _deliver_direct(self, payload: dict[str, Any]) -> None:
+    def _deliver_direct(self, payload: dict[str, Any]) -> tuple[str, ...]:
+        """Every sink once, now; the names of those that delivered."""
+        got = []
         for sink in self.sinks:
             try:
                 sink.deliver(payload)
             except Exception as exc:  # every sink gets its chance
                 log.critical("direct delivery through %s failed: %s", sink.name, exc)
+                continue
+            got.append(sink.name)
+            self.direct_deliveries += 1
+            self.delivered[sink.name] += 1
+            if self.on_delivered is not None:
+                self.on_delivered(sink.name, payload)
+        return tuple(got)
+
+    def _restore(self, *, force: bool = False) -> None:
+        """Store alerts kept in memory while the outbox failed (at most once a second)."""
+        now = time.monotonic()
+        if not self._unstored or (not force and now - self._last_restore < 1.0):
+            return
+        if not self._outbox_lock.acquire(blocking=False):
+            return
+        try:
+            self._last_restore = now
+            names = [s.name for s in self.sinks]
+            while self._unstored:
+                payload, got = self._unstored[0]
+                try:
+                    self.outbox.put(payload, names, delivered=got)
+                except OutboxError as exc:
+                    self._outbox_failed(exc)
+                    return
+                self._unstored.pop(0)
+            self._outbox_ok()
+            log.warning("alert outbox writable again: alerts kept in memory are stored")
+        finally:
+            self._outbox_lock.release()
+        with self._wake:
+            self._wake.notify_all()
+
+    def _outbox_failed(self, exc: OutboxError) -> None:
+        self.outbox_failures += 1
+        if self.outbox_error is None:
+            log.critical("alert outbox failing: %s", exc)
+        self.outbox_error = str(exc)
+
+    def _outbox_ok(self) -> None:
+        if self.outbox_error is not None and not self._unstored:
+            log.warning("alert outbox working again")
+            self.outbox_error = None
 
     def kick(self) -> None:
         """Retry each sink's oldest pending alert now (e.g. the broker just came back)."""
@@ -123,8 +203,16 @@ class AlertDispatcher:
             self._wake.notify_all()
 
     def pending(self) -> int:
-        """Undelivered (alert, sink) pairs."""
-        return sum(self.outbox.count_pending(s.name) for s in self.sinks)
+        """Undelivered (alert, sink) pairs (in the outbox, or in memory while it fails)."""
+        with self._outbox_lock:
+            waiting = sum(len(self.sinks) - len(got) for _, got in self._unstored)
+            unmarked = sum(len(v) for v in self._unmarked.values())
+        try:
+            stored = sum(self.outbox.count_pending(s.name) for s in self.sinks)
+        except OutboxError as exc:
+            self._outbox_failed(exc)
+            return waiting
+        return stored + waiting - unmarked
 
     def flush(self, timeout_s: float) -> bool:
         """Wait until every alert is delivered (True) or ``timeout_s`` passed (False)."""
@@ -173,6 +261,19 @@ class AlertDispatcher:
 
     def _drain(self, sink: AlertSink) -> float:
         """Deliver what is due, in order; return how long to sleep."""
+        try:
+            return self._drain_outbox(sink)
+        except OutboxError as exc:  # disk full, file gone: retried, never fatal
+            self._outbox_failed(exc)
+            return 1.0
+
+    def _drain_outbox(self, sink: AlertSink) -> float:
+        self._restore()
+        unmarked = self._unmarked[sink.name]
+        for seq in sorted(unmarked):  # deliveries whose mark could not be written
+            self.outbox.mark_delivered(seq, sink.name)
+            unmarked.discard(seq)
+            self._outbox_ok()
         while True:
             with self._wake:
                 if self._stop:
@@ -195,13 +296,16 @@ class AlertDispatcher:
                     log.exception("alert sink %s raised", sink.name)
                     self._failed(sink, item.seq, item.attempts, f"{type(exc).__name__}: {exc}")
                     return min(1.0, retry_delay_s(item.attempts + 1, self._initial, self._max))
-                self.outbox.mark_delivered(item.seq, sink.name)
+                unmarked.add(item.seq)  # delivered: not sent again even if the mark fails
                 self.delivered[sink.name] += 1
                 if sink.name in self._failing:
                     log.info("alert sink %s delivering again", sink.name)
                     del self._failing[sink.name]
                 if self.on_delivered is not None:
                     self.on_delivered(sink.name, item.payload)
+                self.outbox.mark_delivered(item.seq, sink.name)
+                unmarked.discard(item.seq)
+                self._outbox_ok()
 
     def _take_kick(self, name: str) -> bool:
         with self._wake:

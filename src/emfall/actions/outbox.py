@@ -105,10 +105,14 @@ class AlertOutbox:
 
     # ------------------------------------------------------------------ writing
 
-    def put(self, payload: dict[str, Any], sinks: Sequence[str]) -> bool:
+    def put(
+        self, payload: dict[str, Any], sinks: Sequence[str], delivered: Sequence[str] = ()
+    ) -> bool:
         """Store an alert for delivery to ``sinks``; return False if ``alert_id`` was known.
 
-        Committed (on disk) when this returns.
+        ``delivered``: sinks among ``sinks`` that already have it (an alert delivered
+        directly while the outbox could not be written, stored once it can). Committed (on
+        disk) when this returns.
         """
         alert_id = str(payload["alert_id"])
         now = self._clock()
@@ -124,8 +128,12 @@ class AlertOutbox:
                 if new:
                     seq = cur.lastrowid
                     self._db.executemany(
-                        "INSERT INTO deliveries (seq, sink, next_try_s) VALUES (?, ?, ?)",
-                        [(seq, s, now) for s in sinks],
+                        "INSERT INTO deliveries (seq, sink, next_try_s, delivered_s, attempts) "
+                        "VALUES (?, ?, ?, ?, ?)",
+                        [
+                            (seq, s, now, now if s in delivered else None, int(s in delivered))
+                            for s in sinks
+                        ],
                     )
                 self._db.execute("COMMIT")
             except sqlite3.Error as exc:

@@ -332,6 +332,7 @@ class Runtime:
 
     def _status(self) -> None:
         self.state.pending_deliveries = self.dispatcher.pending()
+        self.state.outbox_error = self.dispatcher.outbox_error
         if self.on_status is not None:
             self.on_status(self.state)
 

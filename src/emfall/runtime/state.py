@@ -35,6 +35,8 @@ class RuntimeState:
     alerts_raised: int = 0
     open_alert: str | None = None
     pending_deliveries: int = 0
+    #: The alert outbox's error while it cannot be written (disk full), else ``None``.
+    outbox_error: str | None = None
     sinks: dict[str, str] = field(default_factory=dict)
     _latency_s: deque[float] = field(default_factory=lambda: deque(maxlen=2000))
     _frame_times: deque[float] = field(default_factory=lambda: deque(maxlen=200))
@@ -93,6 +95,7 @@ class RuntimeState:
                 "last_event": self.last_event,
                 "alerts_raised": self.alerts_raised,
                 "pending_deliveries": self.pending_deliveries,
+                "outbox": "ok" if self.outbox_error is None else f"failing: {self.outbox_error}",
                 "latency_ms_p50": round(p50, 2),
                 "latency_ms_p99": round(p99, 2),
                 "uptime_s": round(time.time() - self.started_wall_s, 1),
@@ -105,4 +108,5 @@ class RuntimeState:
             f"(people {s['people_in_view']})  dropped {s['dropped_frames']}  "
             f"alerts {s['alerts_raised']} (pending {s['pending_deliveries']})  "
             f"p99 {s['latency_ms_p99']:.0f} ms  last: {s['last_event'] or '-'}"
+            + ("  OUTBOX FAILING" if self.outbox_error is not None else "")
         )
