@@ -60,7 +60,13 @@ def test_sim_fall_is_delivered_through_mosquitto_and_shown_on_the_page(
         topic, alert = msgs[0]
         assert topic == "emfall/home/robot1/alerts"
         assert alert["alert_id"].startswith("home:robot1:T:fall-")
+        # The broker forwards the alert to the subscriber about when it sends our PUBACK;
+        # the outbox marks it delivered once that PUBACK is in: allow it a moment.
+        deadline = time.monotonic() + 10.0
         state = _get(f"{app.web.url}api/state")
+        while not state["alerts"][0]["delivered"]["mqtt"] and time.monotonic() < deadline:
+            time.sleep(0.1)
+            state = _get(f"{app.web.url}api/state")
         assert [a["alert_id"] for a in state["alerts"]] == [alert["alert_id"]]
         assert state["person"] == "fallen"
         assert state["alerts"][0]["delivered"] == {"mqtt": True}

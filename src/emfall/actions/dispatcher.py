@@ -298,14 +298,14 @@ class AlertDispatcher:
                     return min(1.0, retry_delay_s(item.attempts + 1, self._initial, self._max))
                 unmarked.add(item.seq)  # delivered: not sent again even if the mark fails
                 self.delivered[sink.name] += 1
+                self.outbox.mark_delivered(item.seq, sink.name)
+                unmarked.discard(item.seq)
+                self._outbox_ok()
                 if sink.name in self._failing:
                     log.info("alert sink %s delivering again", sink.name)
                     del self._failing[sink.name]
                 if self.on_delivered is not None:
                     self.on_delivered(sink.name, item.payload)
-                self.outbox.mark_delivered(item.seq, sink.name)
-                unmarked.discard(item.seq)
-                self._outbox_ok()
 
     def _take_kick(self, name: str) -> bool:
         with self._wake:
