@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from emfall.config import EmfallConfig
+from emfall.config import EmfallConfig, RuleConfig
 from emfall.eval.robustness import (
     perceive,
     radar_config,
@@ -51,6 +51,7 @@ from emfall.eval.robustness import (
 from emfall.eval.sparse import SPARSE_LEVELS, thin_frames
 from emfall.eval.tracks import FrameTracks
 from emfall.inference.detector import FallDetector, load_detector_models
+from emfall.inference.rule import StageValues, decide
 from emfall.perception.stage import mount_of
 
 DENSITIES = ("sim", "thin")
@@ -129,6 +130,65 @@ class Outcome:
     caught: bool
     events: int
     latency_s: float
+    #: Why: for a missed fall the stages that said no (``diagnose``), for a false alarm the
+    #: evidence that let it through; empty otherwise.
+    why: tuple[str, ...] = ()
+
+
+def failed_stages(
+    values: StageValues, rule: RuleConfig, threshold: float, track: bool
+) -> list[str]:
+    """The stages of ``rule.decide`` that rejected a candidate with these ``values``."""
+    fails: list[str] = []
+    if rule.use_drop and not (values.p_drop >= threshold or values.physical):
+        fails.append("D")
+    verdict = decide(values, rule, drop_threshold=threshold, width_available=not track)
+    if not verdict.z1:
+        fails.append("z1")
+    if rule.use_post_fall:
+        if values.R_h <= rule.tau_r:
+            fails.append("R_h")
+        settled = values.settled_m
+        if rule.use_settled and settled == settled and not settled < rule.height_threshold_m:
+            fails.append("settled")
+        if rule.use_width and not track and values.W_max <= rule.tau_w_m:
+            fails.append("W_max")
+    return fails
+
+
+def diagnose(p: Perceived, detector: FallDetector, caught: bool) -> tuple[str, ...]:
+    """Which stage said no to a missed fall; which evidence raised a false alarm.
+
+    A missed fall with no candidate at all (no drop episode on a human track) is
+    ``no_candidate``; otherwise the stages that rejected the judged candidate closest to the
+    impact (``failed_stages``). A false alarm lists the stage values of its event's candidate
+    (``trigger:mlp|physical``, ``settled<h_th`` or ``settled:unknown``, ``R_h``/``W_max``).
+    """
+    cfg = detector.config
+    track = p.source == "radar"
+    judged = detector.judged
+    if p.is_fall and not caught:
+        near = [j for j in judged if j[1] >= p.t_impact_s - 2.0]
+        if not near:
+            return ("no_candidate",) if not judged else ("candidate_before_impact",)
+        best = min(near, key=lambda j: abs(j[1] - p.t_impact_s))
+        return tuple(failed_stages(best[4], cfg.rule, cfg.mlp.threshold, track)) or ("other",)
+    if not p.is_fall and caught:
+        fired = [j for j in judged if j[3]]
+        if not fired:
+            return ("unknown",)
+        v = fired[0][4]
+        trig = "physical" if v.physical and v.p_drop < cfg.mlp.threshold else "mlp"
+        settled = "unknown" if v.settled_m != v.settled_m else f"{v.settled_m:.2f}"
+        return (
+            f"trigger:{trig}",
+            f"p_drop:{v.p_drop:.2f}",
+            f"drop:{max(v.drop_span_m, v.drop_m, -v.H_avg):.2f}",
+            f"R_h:{v.R_h:.2f}",
+            f"settled:{settled}",
+            f"W_max:{v.W_max:.2f}",
+        )
+    return ()
 
 
 def detect(items: Iterable[Perceived], detector: FallDetector) -> list[Outcome]:
@@ -142,10 +202,37 @@ def detect(items: Iterable[Perceived], detector: FallDetector) -> list[Outcome]:
         if p.is_fall:
             after = [x for x in times if x >= p.t_impact_s - EARLY_SLACK_S]
             lat = after[0] - p.t_impact_s if after else float("nan")
-            out.append(Outcome(p, bool(after), len(times), lat))
+            caught = bool(after)
+            out.append(Outcome(p, caught, len(times), lat, diagnose(p, detector, caught)))
         else:
-            out.append(Outcome(p, bool(times), len(times), float("nan")))
+            caught = bool(times)
+            why = diagnose(p, detector, caught)
+            out.append(Outcome(p, caught, len(times), float("nan"), why))
     return out
+
+
+def diagnosis(outs: list[Outcome]) -> dict[str, Any]:
+    """Per-stage diagnosis: for missed falls, how often each stage said no (by source and
+    density, and per fall activity); for false alarms, each one with its evidence."""
+    missed: dict[str, dict[str, int]] = {}
+    for o in outs:
+        if o.p.is_fall and not o.caught:
+            for key in ("all", f"{o.p.density}/{o.p.source}", o.p.name):
+                row = missed.setdefault(key, {"missed": 0})
+                row["missed"] += 1
+                for stage in o.why:
+                    row[stage] = row.get(stage, 0) + 1
+    alarms = [
+        {
+            "activity": o.p.name,
+            "mount": list(o.p.mount),
+            "variant": f"{o.p.density}/{o.p.source}",
+            "evidence": list(o.why),
+        }
+        for o in outs
+        if not o.p.is_fall and o.caught
+    ]
+    return {"missed_falls_by_stage": missed, "false_alarms": alarms}
 
 
 def summary(outs: list[Outcome]) -> dict[str, Any]:
@@ -207,6 +294,7 @@ def report(outs: list[Outcome]) -> dict[str, Any]:
     }
     return {
         "overall": _short(summary(outs)),
+        "diagnosis": diagnosis(outs),
         "axes": axes,
         "activity_rate": activities,
         "cells": rows,
