@@ -375,7 +375,15 @@ class PerceptionConfig:
 
     #: Where tracks come from: "points" (emfall's clustering and EKF) or "radar" (TI's
     #: on-chip tracks, TLV 1010, heights from TLV 1012, put in the world frame by the mount).
-    source: Literal["points", "radar"] = "points"
+    source: Literal["auto", "points", "radar"] = "auto"
+    #: With source = "auto": frames carrying TI tracks (TLV 1010) are read through the
+    #: radar-track source while the cloud is silent, the points path otherwise. Before any
+    #: point has been seen (since the start or reset), after auto_radar_after_s of frames
+    #: with tracks and no point (a track-only log); once points have been seen, only after
+    #: auto_points_silence_s without any point (a person still for that long, whom TI's
+    #: tracker still reports). Back to the points path at the first frame with points.
+    auto_radar_after_s: float = 1.0
+    auto_points_silence_s: float = 10.0
     #: Clustering runs over the points of the frames of the last cluster_window_s (world frame)
     #: and of older frames while the stack holds fewer than cluster_stack_points points, up
     #: to cluster_window_max_s back (a real, sparse cloud: about one point a frame). Eq. (5)
@@ -498,6 +506,8 @@ class PerceptionConfig:
         _in_range("stack_window_s", self.stack_window_s, 0.0, 10.0)
         _in_range("max_cluster_points", self.max_cluster_points, 1, 100000)
         _positive("eps_m", self.eps_m)
+        _positive("auto_radar_after_s", self.auto_radar_after_s)
+        _positive("auto_points_silence_s", self.auto_points_silence_s)
         _in_range("min_samples", self.min_samples, 1, 1000)
         _in_range("z_scale", self.z_scale, 0.0, 10.0)
         _in_range("doppler_scale_m_per_mps", self.doppler_scale_m_per_mps, 0.0, 10.0)

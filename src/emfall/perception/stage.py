@@ -99,6 +99,8 @@ class PerceptionHealth:
     odometry_extrapolated: int = 0
     odometry_rejected: int = 0
     bad_radar_tracks: int = 0
+    #: Frames read through the radar-track source by ``source = "auto"``.
+    auto_radar_frames: int = 0
     errors: int = 0
     #: Last RANSAC ego-velocity estimate minus the odometry's (m/s, sensor frame norm).
     ego_velocity_disagreement_mps: float = math.nan
@@ -203,6 +205,11 @@ class PerceptionStage:
         self._period_used_s = self.period_s
         self._gaps: deque[float] = deque(maxlen=15)
         self._gap_count = 0
+        # source = "auto": reading TI's tracks now; last frame with points; first frame of the
+        # current run of frames with tracks and no points (NaN: none)
+        self._auto_on = False
+        self._auto_last_point_t = math.nan
+        self._auto_tracks_since = math.nan
         self.tracker.period_s = self.period_s
 
     def _observe_period(self, frame: RadarFrame, dt: float | None) -> None:
@@ -307,11 +314,49 @@ class PerceptionStage:
         clock = self._advance_clock(t_frame)
         self._observe_period(frame, None if last is None else clock - last)
         pose = self._pose(t_frame, robot_state)
-        if self.pc.source == "radar":
+        if self.pc.source == "radar" or (
+            self.pc.source == "auto" and self._auto_radar(frame, t_frame)
+        ):
             return self.radar_source.step(frame, pose, clock, t_frame, self.health)
         W, world = self._world_points(frame.points, pose)
         clusters = self._clusters(clock, W, world)
         return self.tracker.step(clock, clusters, pose.T_WS[:3, 3], t_frame, pose.T_WS)
+
+    def _auto_radar(self, frame: RadarFrame, t: float) -> bool:
+        """``source = "auto"``: read this frame through the radar-track source?
+
+        Yes while the frames carry TI tracks and the cloud has been silent long enough
+        (``auto_radar_after_s`` before any point was seen, ``auto_points_silence_s`` after);
+        the first frame with points goes back to the points path. Track ids stay unique
+        across the switch (both sources count from the higher of their next ids).
+        """
+        if not math.isfinite(t):
+            return self._auto_on
+        if frame.points.shape[0]:
+            self._auto_last_point_t = t
+            self._auto_tracks_since = math.nan
+            if self._auto_on:
+                self._auto_on = False
+                self.tracker._next_id = max(self.tracker._next_id, self.radar_source._next_id)
+            return False
+        if frame.tracks.shape[0] == 0 and not self._auto_on:
+            return False
+        if self._auto_tracks_since != self._auto_tracks_since:
+            self._auto_tracks_since = t
+        if not self._auto_on:
+            seen = self._auto_last_point_t == self._auto_last_point_t
+            wait = self.pc.auto_points_silence_s if seen else self.pc.auto_radar_after_s
+            since = self._auto_last_point_t if seen else self._auto_tracks_since
+            if t - since < wait:
+                return False
+            self._auto_on = True
+            self.radar_source._next_id = max(self.radar_source._next_id, self.tracker._next_id)
+            self.health.note(
+                "auto_radar",
+                "source = auto: the frames carry TI tracks but no points; reading TI's tracks",
+            )
+        self.health.auto_radar_frames += 1
+        return True
 
     # ------------------------------------------------------------------ points
 
