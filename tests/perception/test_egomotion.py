@@ -77,4 +77,4 @@ def test_fixed_radar_world_is_floor_under_mount() -> None:
     pose = stage._pose(0.0, None)
     # the antenna sits 2 m above the world's floor
     np.testing.assert_allclose(pose.T_WS[:3, 3], [0.05, 0.0, 2.0])
-    assert EmfallConfig().perception.source == "points"
+    assert EmfallConfig().perception.source == "auto"
