@@ -143,6 +143,8 @@ class WeekSource:
         #: Per day: (t_start, t_end) and the absolute impact times.
         self.days: list[tuple[float, float, list[float]]] = []
         self.uses: dict[int, int] = {}
+        #: Every segment as run: (kind, family, t_start, t_end).
+        self.segments: list[tuple[str, str, float, float]] = []
 
     def __iter__(self) -> Iterator[SourceItem]:
         n = 0
@@ -154,6 +156,7 @@ class WeekSource:
             self.days.append((t_day, t_day, impacts))
             for seg in day:
                 impacts += [t + x for x in seg.impacts_s]
+                self.segments.append((seg.kind, seg.family, t, t + len(seg.frames) * self.period))
                 rep = self.uses.get(id(seg), 0)
                 self.uses[id(seg)] = rep + 1
                 for f in seg.frames:
@@ -271,6 +274,25 @@ def run(args: argparse.Namespace, tmp: Path) -> dict[str, Any]:
                 "escalations": len([a for a in escal if t0 <= a["t_source_s"] < t1]),
             }
         )
+    # False alarms and escalations by the kind of segment they fell in.
+    all_impacts = [ti for _t0, _t1, imp in src.days for ti in imp]
+    by_kind: dict[str, dict[str, float]] = {}
+    for kind, _fam, t0, t1 in src.segments:
+        row = by_kind.setdefault(
+            kind, {"hours": 0.0, "false_alarms": 0, "escalations_without_a_fall": 0}
+        )
+        row["hours"] += (t1 - t0) / 3600.0
+        for a in alerts:
+            t = a["t_source_s"]
+            if t0 <= t < t1 and not any(-3.0 <= t - ti <= 20.0 for ti in all_impacts):
+                row["false_alarms"] += 1
+        for a in escal:
+            t = a["t_source_s"]
+            if t0 <= t < t1 and not any(-3.0 <= t - ti <= 600.0 for ti in all_impacts):
+                row["escalations_without_a_fall"] += 1
+    for row in by_kind.values():
+        row["false_alarms_per_h"] = round(row["false_alarms"] / max(row["hours"], 1e-9), 1)
+        row["hours"] = round(row["hours"], 2)
     lat = [v["console"] * 1e3 for v in summary.alert_latency_s.values() if "console" in v]
     half = samples[len(samples) // 2 :]
     slope = outbox_slope = None
@@ -291,6 +313,7 @@ def run(args: argparse.Namespace, tmp: Path) -> dict[str, Any]:
         "simulator_cpu_s": round(sim_cpu, 1),
         "wall_s": round(wall, 1),
         "per_day": per_day,
+        "by_segment_kind": by_kind,
         "falls": sum(p["falls"] for p in per_day),
         "falls_detected": sum(p["detected"] for p in per_day),
         "false_alarms": sum(p["false_alarms"] for p in per_day),

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 
 from emfall.actions import AlertDispatcher, AlertOutbox
 from emfall.runtime.loop import Runtime, events_as_actions
@@ -199,3 +200,41 @@ def test_second_path_alerts_every_event() -> None:
     a, b = events_as_actions([ev, lie])
     assert (a.kind, a.alert_id) == ("alert", "fall-3-10000")
     assert (b.kind, b.alert_id) == ("escalate", "long_lie-3-10000")
+
+
+def test_the_summary_keeps_only_the_latest_alerts(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A week-long run keeps flat memory: the summary holds the latest SUMMARY_ALERTS alerts
+    (every alert stays in the outbox)."""
+    import emfall.runtime.loop as loop
+
+    class EveryFrame(FakePipeline):
+        def step(self, frame: RadarFrame, robot_state: Any = None) -> StepResult:
+            self.alert_at = frame.frame_number
+            return super().step(frame, robot_state)
+
+    monkeypatch.setattr(loop, "SUMMARY_ALERTS", 5)
+    rt, sink = _runtime(tmp_path, FakeSource(12), EveryFrame(), paced=False)
+    summary = rt.run()
+    assert [a["alert_id"] for a in summary.alerts] == [f"h:d:S:fall-1-{k}" for k in range(7, 12)]
+    assert len(summary.alert_latency_s) <= 6
+    assert len(sink.got) == 12  # all delivered
+    assert rt.state.alerts_raised == 12
+
+
+def test_a_failing_delivery_hook_does_not_stop_delivery(tmp_path: Path) -> None:
+    box = AlertOutbox(tmp_path / "o.sqlite")
+    sink = RecordingSink(box)
+
+    def broken(name: str, payload: dict[str, Any]) -> None:
+        raise RuntimeError("hook bug")
+
+    d = AlertDispatcher(box, [sink], on_delivered=broken)
+    d.start()
+    for k in range(3):
+        d.submit({"alert_id": f"a{k}", "kind": "alert"})
+    assert d.flush(10.0)
+    assert [a for a, _ in sink.got] == ["a0", "a1", "a2"]
+    d.close()
+    box.close()

@@ -156,9 +156,16 @@ class AlertDispatcher:
             got.append(sink.name)
             self.direct_deliveries += 1
             self.delivered[sink.name] += 1
-            if self.on_delivered is not None:
-                self.on_delivered(sink.name, payload)
+            self._notify(sink.name, payload)
         return tuple(got)
+
+    def _notify(self, sink: str, payload: dict[str, Any]) -> None:
+        if self.on_delivered is None:
+            return
+        try:
+            self.on_delivered(sink, payload)
+        except Exception:  # a status/latency hook's bug must not stop a delivery worker
+            log.exception("on_delivered hook failed for %s", payload.get("alert_id"))
 
     def _restore(self, *, force: bool = False) -> None:
         """Store alerts kept in memory while the outbox failed (at most once a second)."""
@@ -304,8 +311,7 @@ class AlertDispatcher:
                 if sink.name in self._failing:
                     log.info("alert sink %s delivering again", sink.name)
                     del self._failing[sink.name]
-                if self.on_delivered is not None:
-                    self.on_delivered(sink.name, item.payload)
+                self._notify(sink.name, item.payload)
 
     def _take_kick(self, name: str) -> bool:
         with self._wake:

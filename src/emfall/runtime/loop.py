@@ -88,11 +88,18 @@ class RunSummary:
 
     frames: int = 0
     dropped: int = 0
+    #: The alerts raised, oldest first — the latest ``SUMMARY_ALERTS`` only, so a process
+    #: that runs for weeks keeps flat memory (every alert is in the outbox).
     alerts: list[dict[str, Any]] = field(default_factory=list)
     undelivered: int = 0
     source_error: BaseException | None = None
-    #: Frame into the process → alert delivered per sink (s), by alert id.
+    #: Frame into the process → alert delivered per sink (s), by alert id (the latest
+    #: ``SUMMARY_ALERTS`` alerts).
     alert_latency_s: dict[str, dict[str, float]] = field(default_factory=dict)
+
+
+#: How many alerts a :class:`RunSummary` keeps (the oldest are dropped beyond it).
+SUMMARY_ALERTS = 10_000
 
 
 class Runtime:
@@ -282,6 +289,8 @@ class Runtime:
         if not new:
             return
         self._summary.alerts.append(payload)
+        if len(self._summary.alerts) > SUMMARY_ALERTS:
+            del self._summary.alerts[0]
         if action.annotates is not None:
             # An LLM annotation of an alert already raised: delivered (durably) like an
             # alert, but it is not a new alert of the person's status.
@@ -323,7 +332,10 @@ class Runtime:
     def _delivered(self, sink: str, payload: dict[str, Any]) -> None:
         t_in = self._t_in_of.get(str(payload.get("alert_id")))
         if t_in is not None:
-            per = self._summary.alert_latency_s.setdefault(str(payload["alert_id"]), {})
+            latency = self._summary.alert_latency_s
+            per = latency.setdefault(str(payload["alert_id"]), {})
+            if len(latency) > SUMMARY_ALERTS:
+                del latency[next(iter(latency))]
             per[sink] = time.perf_counter() - t_in
         log.info(
             "alert delivered",
