@@ -195,7 +195,16 @@ class SimRadarConfig:
     #: Elevation measurement noise, 1 sigma (deg).
     elevation_noise_deg: float = 8.0
     #: Elevation bias that grows with range (deg per m), + = reads high.
-    elevation_bias_deg_per_m: float = 0.5
+    elevation_bias_deg_per_m: float = 0.1
+    #: Empirical calibration (tables D, E, H): the points of an upright person read this
+    #: much higher (m) than the scatterers they come from. Real clouds put a standing
+    #: person at 1.46-1.76 m (H, D, E) where the body's reflecting area sits at 0.9-1.0 m,
+    #: while a lying person reads at their height (D: 0.22 m). Applied as an elevation
+    #: offset before the FOV clip; 0 = off.
+    upright_bias_m: float = 0.45
+    #: The upright bias starts when a person's highest point is this high above the floor
+    #: (m) and is full 0.3 m higher (a seated person gets a little, a lying one none).
+    upright_top_m: float = 1.2
     #: Calibration knob 1: the radar-equation constant (dB), mean SNR = snr_reference_db +
     #: 10 log10(rcs) - 40 log10(R) before losses, fading and the near-range noise term. It is
     #: the SNR of a 1 m^2 scatterer at 1 m only with near_noise_range_m = 0; with the default
@@ -293,6 +302,8 @@ class SimRadarConfig:
         _in_range("clutter_rcs_db_per_m2", self.clutter_rcs_db_per_m2, -80.0, 20.0)
         _in_range("clutter_residue_per_frame", self.clutter_residue_per_frame, 0.0, 1000.0)
         _in_range("minor_motion_frames", self.minor_motion_frames, 1, 64)
+        _in_range("upright_bias_m", self.upright_bias_m, 0.0, 2.0)
+        _in_range("upright_top_m", self.upright_top_m, 0.0, 3.0)
         if self.max_range_m <= self.leakage_range_m:
             raise _FieldError(
                 "max_range_m",

@@ -72,3 +72,22 @@ def test_sim_calibrate_and_mount_study_report_their_steps(monkeypatch: pytest.Mo
     with pytest.raises(Stop):
         sim.run_mount_study(args)
     assert "log" in seen
+
+
+def test_sim_drop_study_counts_its_falls(monkeypatch: pytest.MonkeyPatch) -> None:
+    from emfall.cli import sim
+
+    calls: list[int] = []
+
+    def fake(*_args: Any, progress: Callable[[int], None] | None = None, **_kw: Any) -> list[Any]:
+        assert progress is not None
+        progress(1)
+        calls.append(1)
+        return []
+
+    monkeypatch.setattr("emfall.sim.calibration.dataset_drop.dataset_drop_study", fake)
+    monkeypatch.setattr(sys, "stderr", FakeTerminal())
+    args = argparse.Namespace(config=None, seed=7, per_class=1, setups="fixed", rows=False)
+    assert sim.run_drop_study(args) == 0
+    assert calls == [1]
+    assert "falls" in sys.stderr.getvalue()

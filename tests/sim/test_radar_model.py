@@ -21,6 +21,7 @@ EXACT = replace(
     azimuth_noise_deg=0.0,
     elevation_noise_deg=0.0,
     elevation_bias_deg_per_m=0.0,
+    upright_bias_m=0.0,
     object_fading_db=0.0,
     object_dropout_prob=0.0,
     # The radar equation alone: no near-range rise of the detection noise floor.

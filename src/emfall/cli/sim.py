@@ -91,8 +91,12 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 
 def run_drop_study(args: argparse.Namespace) -> int:
-    from emfall.cli._common import fail, load_cli_config
-    from emfall.sim.calibration.dataset_drop import dataset_drop_study, summarise_drops
+    from emfall.cli._common import counted, fail, load_cli_config
+    from emfall.sim.calibration.dataset_drop import (
+        dataset_drop_study,
+        fall_count,
+        summarise_drops,
+    )
     from emfall.sim.scenes.setups import DEFAULT_MIX, SetupMix
 
     if args.per_class < 1:
@@ -104,9 +108,11 @@ def run_drop_study(args: argparse.Namespace) -> int:
         "fixed": SetupMix(platforms=("fixed",), fixed_height_m=(1.2, 2.2)),
         "robot": SetupMix(platforms=("robot",)),
     }
-    rows = dataset_drop_study(
-        config, seed=args.seed, per_class=args.per_class, setups=mixes[args.setups]
-    )
+    setups = mixes[args.setups]
+    with counted("falls", fall_count(args.seed, args.per_class, setups)) as advance:
+        rows = dataset_drop_study(
+            config, seed=args.seed, per_class=args.per_class, setups=setups, progress=advance
+        )
     data: dict[str, Any] = {"setups": args.setups, "seed": args.seed, **summarise_drops(rows)}
     if args.rows:
         data["rows"] = rows

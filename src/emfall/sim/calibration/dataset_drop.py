@@ -11,6 +11,7 @@ radar set-up, so the statistic can be split by platform, module and mount height
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -23,7 +24,7 @@ from emfall.sim.scenes.scene import SceneSimulator
 from emfall.sim.scenes.sequences import build_sequence
 from emfall.sim.scenes.setups import SetupMix
 
-__all__ = ["dataset_drop_study", "summarise_drops"]
+__all__ = ["dataset_drop_study", "fall_count", "summarise_drops"]
 
 
 def _mean(values: Any) -> float | None:
@@ -33,9 +34,17 @@ def _mean(values: Any) -> float | None:
 
 
 def dataset_drop_study(
-    config: EmfallConfig, *, seed: int, per_class: int, setups: SetupMix | None
+    config: EmfallConfig,
+    *,
+    seed: int,
+    per_class: int,
+    setups: SetupMix | None,
+    progress: Callable[[int], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """One row per simulated fall of the dataset ``(seed, per_class, setups)``."""
+    """One row per simulated fall of the dataset ``(seed, per_class, setups)``.
+
+    ``progress(1)`` is called after each fall (``fall_count`` of them), for a progress bar.
+    """
     rows: list[dict[str, Any]] = []
     for spec in sequence_specs(seed, per_class, setups=setups):
         if spec.label != "fall":
@@ -59,12 +68,19 @@ def dataset_drop_study(
                 "height_after_m": float(mz[post].mean()) if post.any() else float("nan"),
             }
         )
+        if progress is not None:
+            progress(1)
     return rows
 
 
+def fall_count(seed: int, per_class: int, setups: SetupMix | None) -> int:
+    """How many falls ``dataset_drop_study`` simulates for these arguments."""
+    return sum(spec.label == "fall" for spec in sequence_specs(seed, per_class, setups=setups))
+
+
 def summarise_drops(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """p10/p50/p90 of the drop for all falls, those seen at 2–5 m, and by platform, module
-    and profile (2–5 m), with the mean heights before and after."""
+    """p10/p50/p90 of the drop for all falls, those seen at 2–5 m, and by platform, module,
+    profile and fall style (2–5 m), with the mean heights before and after."""
 
     def stats(sel: list[dict[str, Any]]) -> dict[str, Any]:
         d = np.array([r["drop_m"] for r in sel], dtype=np.float64)
@@ -80,7 +96,7 @@ def summarise_drops(rows: list[dict[str, Any]]) -> dict[str, Any]:
 
     near = [r for r in rows if 2.0 <= r["range_m"] <= 5.0]
     out: dict[str, Any] = {"all": stats(rows), "2-5 m": stats(near)}
-    for key in ("platform", "module", "profile"):
+    for key in ("platform", "module", "profile", "style"):
         for value in sorted({str(r[key]) for r in near}):
             out[f"2-5 m, {key} {value}"] = stats([r for r in near if str(r[key]) == value])
     return out

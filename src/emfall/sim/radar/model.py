@@ -32,7 +32,9 @@ Scatterers (world frame) → detections (sensor frame {S}), one frame at a time:
    centre (on the ISK grid, never below one bin after clutter removal); azimuth + Gaussian
    noise ``azimuth_noise_deg / cos(az)`` (worse at the FOV edges); elevation + a bias
    ``elevation_bias_deg_per_m × R`` (low targets read high far away) + large Gaussian noise,
-   clipped to the elevation FOV.
+   clipped to the elevation FOV. The points of an upright person also read
+   ``upright_bias_m`` higher (an empirical calibration to tables D, E and H, ``upright_bias``),
+   as an elevation offset before the clip.
 9. Cap at ``max_points`` keeping the strongest.
 
 Per point: SNR in dB; the noise field is NaN (3DPT TLV 1020 has none) unless
@@ -47,7 +49,7 @@ from numpy.typing import ArrayLike, NDArray
 from emfall.config import SimRadarConfig
 from emfall.errors import ConfigError
 from emfall.geometry import spherical_to_cartesian
-from emfall.sim.radar.scatterers import Scatterers
+from emfall.sim.radar.scatterers import ObjectKind, Scatterers
 from emfall.sim.scenes.truth import LABEL_DTYPE
 from emfall.types import POINT_DTYPE
 
@@ -56,9 +58,11 @@ __all__ = [
     "DROPOUT_DEPTH_DB",
     "PREBUILD_PRUNE_MARGIN_DB",
     "PRUNE_MARGIN_DB",
+    "UPRIGHT_RAMP_M",
     "RadarModel",
     "merge_detections",
     "min_detectable_rcs_r4",
+    "upright_bias",
 ]
 
 F64 = NDArray[np.float64]
@@ -87,6 +91,8 @@ DROPOUT_DEPTH_DB = 20.0
 AZIMUTH_NOISE_COS_FLOOR = 0.3
 #: Candidates closer than this to the antenna are ignored (m).
 MIN_RANGE_M = 0.05
+#: Height (m) over which the upright bias ramps in above ``upright_top_m``.
+UPRIGHT_RAMP_M = 0.3
 
 
 def min_detectable_rcs_r4(cfg: SimRadarConfig) -> float:
@@ -100,6 +106,35 @@ def min_detectable_rcs_r4(cfg: SimRadarConfig) -> float:
         10.0
         ** ((cfg.detection_threshold_db - PREBUILD_PRUNE_MARGIN_DB - cfg.snr_reference_db) / 10.0)
     )
+
+
+def upright_bias(cfg: SimRadarConfig, scatterers_w: Scatterers, chosen: NDArray[np.intp]) -> F64:
+    """Height offset (m) of the detections from candidates ``chosen`` of ``scatterers_w``.
+
+    An empirical calibration, not a mechanism: real clouds read an upright person far above
+    the height of the body's reflecting area (standing 1.66 m in table D, 1.46 m before the
+    fall in table H, tracker 1.76 m in table E; the simulated scatterers that reach the
+    cloud sit at 0.9-1.0 m), while a lying person reads at their height (D: 0.22 m). Every
+    point of a person whose highest scatterer (world z, above the floor) is at least
+    ``upright_top_m + UPRIGHT_RAMP_M`` reads ``upright_bias_m`` higher; the bias ramps in
+    linearly from ``upright_top_m`` (a seated person's head), so it fades as a person goes
+    down. Pets, ghosts and clutter get none.
+    """
+    out = np.zeros(chosen.size)
+    if cfg.upright_bias_m <= 0.0 or chosen.size == 0:
+        return out
+    person = scatterers_w.kind == ObjectKind.PERSON
+    src_person = person[chosen]
+    if not src_person.any():
+        return out
+    oid = scatterers_w.object_id
+    z = scatterers_w.position_w[:, 2]
+    for o in np.unique(oid[chosen[src_person]]):
+        top = float(z[person & (oid == o)].max())
+        w = min(max((top - cfg.upright_top_m) / UPRIGHT_RAMP_M, 0.0), 1.0)
+        if w > 0.0:
+            out[src_person & (oid[chosen] == o)] = cfg.upright_bias_m * w
+    return out
 
 
 def merge_detections(
@@ -264,11 +299,15 @@ class RadarModel:
         chosen = _strongest(chosen, snr[chosen], self.cfg.max_points)
 
         # 8: measurement on the ISK grid plus noise.
+        src = idx[chosen]
+        el_c = el[chosen]
+        lift_m = upright_bias(self.cfg, scatterers_w, src)
+        if lift_m.any():
+            el_c = el_c + np.arctan2(lift_m, r[chosen])
         points = self._measure(
-            rbin[chosen], dbin[chosen], r[chosen], az[chosen], el[chosen], dop[chosen], rng
+            rbin[chosen], dbin[chosen], r[chosen], az[chosen], el_c, dop[chosen], rng
         )
         points["snr"] = snr[chosen]
-        src = idx[chosen]
         labels = np.zeros(chosen.size, dtype=LABEL_DTYPE)
         labels["object_id"] = scatterers_w.object_id[src]
         labels["kind"] = scatterers_w.kind[src]

@@ -10,7 +10,8 @@ The default mix (``DEFAULT_MIX``):
 - platform: robot-carried 60 % (parked or walking toward the person, as before), fixed
   40 % (a radar on a shelf or wall);
 - mount height: robot 0.8–1.3 m, fixed 1.4–2.2 m (together 0.8–2.2 m), uniform;
-- down-tilt: 0–15°, uniform;
+- down-tilt: 0–15°, uniform over the tilts at which the radar sees both a standing head 2 m
+  away and the floor from 3 m on (``viewing_tilt_span``; ``aimed = False``: over all of it);
 - firmware profile: 3D People Tracking 75 %, minor-motion (pose-and-fall style) 25 %;
 - frame period: minor-motion at 100 ms (TI's pose-and-fall firmware runs at 10 fps);
   3D People Tracking at 55 ms (the ISK chirp, 70 %) or 100 ms (30 %);
@@ -42,11 +43,13 @@ from emfall.errors import ConfigError
 __all__ = [
     "DEFAULT_MIX",
     "MODULES",
+    "MODULE_ELEVATION_FOV_DEG",
     "PLATFORMS",
     "PROFILES",
     "RADAR_MODULES",
     "RadarSetup",
     "SetupMix",
+    "viewing_tilt_span",
     "with_module",
 ]
 
@@ -62,6 +65,14 @@ MODULES: tuple[str, ...] = ("isk", "aop")
 #: vertical phase centres) and a ±40° elevation search (estimates from the antenna layout;
 #: TI's AOP people-tracking configurations open the elevation field of view well beyond the
 #: ISK's ±20°).
+#: Half elevation field of view (deg) each module searches (the ISK's ``fovCfg`` ±20°,
+#: the AOP's ``RADAR_MODULES`` value), used to choose a sensible tilt (``viewing_tilt_span``).
+MODULE_ELEVATION_FOV_DEG: dict[str, float] = {"isk": 20.0, "aop": 40.0}
+#: A mount is tilted so that it sees the head of a person standing this far away ...
+VIEW_HEAD_AT_M = (1.8, 2.0)
+#: ... and the floor from this range on (m): mount study, docs/mount_study.md.
+VIEW_FLOOR_FROM_M = 3.0
+
 RADAR_MODULES: dict[str, dict[str, Any]] = {
     "isk": {},
     "aop": {"elevation_fov_deg": 40.0, "elevation_noise_deg": 4.0, "elevation_cell_deg": 14.0},
@@ -73,6 +84,28 @@ def with_module(radar: SimRadarConfig, module: str) -> SimRadarConfig:
     if module not in RADAR_MODULES:
         raise ConfigError(f"unknown radar module {module!r}; allowed: {', '.join(MODULES)}")
     return dataclasses.replace(radar, **RADAR_MODULES[module]) if RADAR_MODULES[module] else radar
+
+
+def viewing_tilt_span(
+    height_m: float, module: str, span_deg: tuple[float, float]
+) -> tuple[float, float]:
+    """The down-tilts (deg) within ``span_deg`` at which a radar ``height_m`` up keeps both a
+    standing head (``VIEW_HEAD_AT_M``: 1.8 m high, 2 m away) below the top of its elevation
+    search and the floor from ``VIEW_FLOOR_FROM_M`` (3 m) on above its bottom.
+
+    Whoever mounts a radar points it at the room: a wall radar 2.2 m up with the ISK's ±20°
+    search and no tilt would not see the floor before 5.7 m, a robot radar 0.8 m up tilted
+    15° down would cut every standing person's head off within 4 m. Where the two limits
+    conflict (a low ISK) the head wins: the upper limit is kept.
+    """
+    fov = MODULE_ELEVATION_FOV_DEG[module]
+    lo, hi = span_deg
+    head_z, head_d = VIEW_HEAD_AT_M
+    cap = fov - float(np.degrees(np.arctan2(head_z - height_m, head_d)))
+    need = float(np.degrees(np.arctan2(height_m, VIEW_FLOOR_FROM_M))) - fov
+    t_hi = min(hi, max(lo, cap))
+    t_lo = min(t_hi, max(lo, need))
+    return t_lo, t_hi
 
 
 @dataclass(frozen=True, slots=True)
@@ -123,6 +156,9 @@ class SetupMix:
     modules: tuple[str, ...] = MODULES
     #: Share of AOP-style sequences when both modules are allowed.
     aop_share: float = 0.5
+    #: Draw each tilt inside ``tilt_deg`` where the radar still sees a standing head and the
+    #: floor (``viewing_tilt_span``); False: uniform over ``tilt_deg`` whatever the mount.
+    aimed: bool = True
 
     def __post_init__(self) -> None:
         if not self.platforms or any(p not in PLATFORMS for p in self.platforms):
@@ -162,7 +198,6 @@ class SetupMix:
             platform = "robot" if u[0] < self.robot_share else "fixed"
         lo, hi = self.robot_height_m if platform == "robot" else self.fixed_height_m
         height = lo + (hi - lo) * u[1]
-        tilt = self.tilt_deg[0] + (self.tilt_deg[1] - self.tilt_deg[0]) * u[2]
         if len(self.profiles) == 1:
             profile = self.profiles[0]
         else:
@@ -188,6 +223,10 @@ class SetupMix:
             module = self.modules[0]
         else:
             module = "aop" if u[5] < self.aop_share else "isk"
+        t_lo, t_hi = (
+            viewing_tilt_span(height, module, self.tilt_deg) if self.aimed else self.tilt_deg
+        )
+        tilt = t_lo + (t_hi - t_lo) * u[2]
         return RadarSetup(platform, float(height), float(tilt), float(period), profile, module)
 
     def to_json(self) -> dict[str, Any]:
@@ -204,6 +243,7 @@ class SetupMix:
             "first_period_share": self.first_period_share,
             "modules": list(self.modules),
             "aop_share": self.aop_share,
+            "aimed": self.aimed,
         }
 
 
