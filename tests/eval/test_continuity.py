@@ -81,3 +81,20 @@ def test_cli_writes_table_json_and_plot(tmp_path: Path, capsys: pytest.CaptureFi
     assert (out / "coverage.png").stat().st_size > 1000
     assert "time tracked" in capsys.readouterr().out
     assert main(["continuity", "--duration", "-1", "--out", str(out)]) == 2
+
+
+def test_evaluate_continuity_is_the_same_command(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "cont"
+    argv = ["continuity", "--duration", "10", "--falls", "0", "--seed", "3", "--out"]
+    assert main(["evaluate", *argv, str(out / "new")]) == 0
+    assert main([*argv, str(out / "alias")]) == 0
+    new = json.loads((out / "new" / "continuity.json").read_text())
+    alias = json.loads((out / "alias" / "continuity.json").read_text())
+    assert new == alias
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main(["evaluate", "--help"])
+    assert "continuity" in capsys.readouterr().out
+    assert main(["evaluate", "continuity", "--duration", "0", "--out", str(out)]) == 2

@@ -1,4 +1,5 @@
-"""``emfall continuity``: the mobile-vs-fixed continuity experiment (issue 12 §4)."""
+"""``emfall evaluate continuity`` (alias ``emfall continuity``): the mobile-vs-fixed
+continuity experiment (issue 12 §4)."""
 
 from __future__ import annotations
 
@@ -9,30 +10,60 @@ from typing import Any
 from emfall.cli._common import add_config_argument
 
 EXAMPLE = """example:
-  emfall continuity --duration 1800 --seed 0 --falls 3 --out results/continuity
+  emfall evaluate continuity --duration 1800 --seed 0 --falls 3 --out results/continuity
+  emfall continuity ...   (the same command, kept as an alias)
 """
 
 
-def register(sub: Any) -> argparse.ArgumentParser:
-    p: argparse.ArgumentParser = sub.add_parser(
-        "continuity",
-        help="mobile vs fixed radar: time tracked and falls detected over a simulated day",
-        description=(
-            "Run one simulated day in a four-room apartment with (a) one fixed radar in the "
-            "living room, (b) one fixed radar per room and (c) the robot following with "
-            "emfall.control (and (c') without active verification); write continuity.json, "
-            "continuity.md (the table) and coverage.png. Floor-plan view model, see "
-            "emfall.eval.continuity."
-        ),
-        epilog=EXAMPLE,
-    )
+DESCRIPTION = (
+    "Run one simulated day in a four-room apartment with (a) one fixed radar in the "
+    "living room, (b) one fixed radar per room and (c) the robot following with "
+    "emfall.control (and (c') without active verification); write continuity.json, "
+    "continuity.md (the table) and coverage.png. Floor-plan view model, see "
+    "emfall.eval.continuity."
+)
+HELP = "mobile vs fixed radar: time tracked and falls detected over a simulated day"
+
+
+def _add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, default=1800.0, help="seconds of the day (1800)")
     p.add_argument("--seed", type=int, default=0, help="random seed (0)")
     p.add_argument("--falls", type=int, default=3, help="falls during the day (3)")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     add_config_argument(p)
     p.set_defaults(func=run)
+
+
+def register(sub: Any) -> argparse.ArgumentParser:
+    """``emfall continuity`` (kept as an alias of ``emfall evaluate continuity``)."""
+    p: argparse.ArgumentParser = sub.add_parser(
+        "continuity",
+        help=HELP + " (alias of 'emfall evaluate continuity')",
+        description=DESCRIPTION,
+        epilog=EXAMPLE,
+    )
+    _add_arguments(p)
     return p
+
+
+def add_evaluate_subcommand(evaluate_parser: argparse.ArgumentParser) -> None:
+    """Add ``continuity`` under ``emfall evaluate`` (beside ``decision``).
+
+    ``evaluate_parser`` already holds its sub-command action (``emfall evaluate decision``);
+    argparse allows one per parser, so the new command joins that one.
+    """
+    found = [a for a in evaluate_parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not found:  # pragma: no cover - the evaluate parser always has one
+        raise RuntimeError("emfall evaluate has no sub-commands to join")
+    action = found[0]
+    action.metavar = "[decision|continuity]"
+    p = action.add_parser(
+        "continuity",
+        help=HELP,
+        description=DESCRIPTION,
+        epilog=EXAMPLE.splitlines()[0] + "\n" + EXAMPLE.splitlines()[1] + "\n",
+    )
+    _add_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -13,6 +13,7 @@ EXAMPLE = """examples:
   emfall evaluate --dataset data/emfall-home-sim --out out/eval
   emfall evaluate --dataset /tmp/small --out /tmp/eval --quick
   emfall evaluate decision --quick      (the decision-capacity experiment, see its --help)
+  emfall evaluate continuity --out out/continuity   (mobile vs fixed radar, see its --help)
 
 Writes REPORT_DIR/report.md (the paper's Table II layout, the paper's numbers beside ours,
 latency, errors by activity), results.json (every number, every split, every sequence) and
@@ -67,6 +68,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
     from emfall.cli.evaluate_decision import add_subcommand
 
     add_subcommand(p)  # emfall evaluate decision ...
+    from emfall.cli.continuity import add_evaluate_subcommand
+
+    add_evaluate_subcommand(p)  # emfall evaluate continuity ...
     return p
 
 
