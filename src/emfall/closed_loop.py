@@ -14,6 +14,7 @@ pipeline's world frame is the odometry frame, which starts equal to it and drift
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,9 +28,19 @@ from emfall.sim.home.room import Room
 from emfall.sim.robot.platform import Platform
 from emfall.sim.robot.sim_robot import SimRobot, room_footprints
 from emfall.sim.scenes.truth import SimFrame
-from emfall.types import StepResult
+from emfall.types import RobotState, StepResult
 
-__all__ = ["LoopRecord", "TrackFollowingHook", "plan_state", "room_occupancy", "room_walls"]
+#: ``(sim_frame, odometry, step_result, control_output)`` after each frame of the loop.
+Observer = Callable[[SimFrame, RobotState, StepResult, ControlOutput], None]
+
+__all__ = [
+    "LoopRecord",
+    "Observer",
+    "TrackFollowingHook",
+    "plan_state",
+    "room_occupancy",
+    "room_walls",
+]
 
 
 def plan_state(out: ControlOutput) -> PlanState:
@@ -81,6 +92,9 @@ class TrackFollowingHook:
         Ready-made stages (default: built from ``config``).
     keep_results
         Keep every ``StepResult`` in ``record`` (memory grows with the scene).
+    observer
+        Called after every frame with ``(sim_frame, odometry, step_result, control_output)``
+        (the demo's timeline and recording).
     """
 
     def __init__(
@@ -91,6 +105,7 @@ class TrackFollowingHook:
         pipeline: Pipeline | None = None,
         controller: FollowController | None = None,
         keep_results: bool = False,
+        observer: Observer | None = None,
     ) -> None:
         walls = None if room is None else room_walls(room)
         self.pipeline = pipeline if pipeline is not None else Pipeline.from_config(config, walls)
@@ -105,6 +120,7 @@ class TrackFollowingHook:
             else FollowController.from_config(config, occupancy=occ, sight=sight)
         )
         self.keep_results = keep_results
+        self.observer = observer
         self.record = LoopRecord()
         self._robot: SimRobot | None = None
 
@@ -130,3 +146,5 @@ class TrackFollowingHook:
             self.record.outputs.append(out)
         if self.keep_results:
             self.record.results.append(result)
+        if self.observer is not None:
+            self.observer(frame, odom, result, out)

@@ -155,3 +155,39 @@ def test_notified_drop_is_verified_and_ends_when_the_person_stands_up() -> None:
     out = ctl.last_output
     assert out is not None
     assert out.mode == "follow"
+
+
+def test_an_upright_ghost_elsewhere_neither_ends_verification_nor_moves_its_target() -> None:
+    # The person lies at (3.5, 0) from 1 s; from 3 s an upright "human" ghost (of the moving
+    # robot, say) is the only track, 2.5 m from the spot; the person gets up at 9 s.
+    def tracks_at(t: float, _robot: NDArray[np.float64]) -> list[Track]:
+        if t < 1.0:
+            return [track(1, (3.5, 0.0), t_s=t)]
+        if t < 3.0:
+            return [track(1, (3.5, 0.0), height_m=0.4, z_m=0.2, t_s=t)]
+        if t < 9.0:
+            return [track(7, (3.5, 2.5), t_s=t)]
+        return [track(1, (3.5, 0.0), t_s=t)]
+
+    ctl = default_controller()
+    modes: list[str] = []
+    targets: list[NDArray[np.float64]] = []
+
+    def logged(t: float, robot: NDArray[np.float64]) -> list[Track]:
+        out = ctl.last_output
+        modes.append("" if out is None else str(out.mode))
+        v = ctl.verification
+        if 4.0 <= t < 9.0 and v is not None:
+            targets.append(v[0])
+        return tracks_at(t, robot)
+
+    run_follow_loop(ctl, (0.0, 0.0, 0.0), logged, 14.0)
+    k_ghost = slice(int(4.0 / 0.055), int(9.0 / 0.055))
+    assert set(modes[k_ghost]) == {"verify"}
+    assert targets
+    assert all(np.hypot(*(x - (3.5, 0.0))) < 0.01 for x in targets)
+    # Upright at the spot for VERIFY_UPRIGHT_S (2 s): verification ends, following resumes.
+    assert "verify" in modes[int(9.0 / 0.055) : int(10.9 / 0.055)]
+    out = ctl.last_output
+    assert out is not None
+    assert out.mode == "follow"

@@ -26,7 +26,9 @@ force) and goes through these modes:
     low (last top-of-body height below ``low_height_m``), or the leader has stayed low for
     a second: go to the nearest viewpoint from which the floor at the person's position is
     inside the elevation field of view (never closer than ρ), face the spot and watch.
-    Verification ends when the leader is tracked upright again.
+    Verification ends when the leader is tracked upright again within ``VERIFY_RELEASE_M``
+    of the target for ``VERIFY_UPRIGHT_S`` (the person got up); an upright track elsewhere
+    neither ends it nor moves the target.
 ``idle``
     At start-up, for ``search_hold_s`` before anybody was tracked: stand still.
 
@@ -63,6 +65,13 @@ OBJECT_RADIUS_M = 0.3
 #: A goal closer than this counts as reached (m): the robot holds still rather than chase
 #: the decimetre noise of the tracked position.
 GOAL_TOLERANCE_M = 0.15
+#: Verification ends only when an upright leader is tracked this close to the target (m):
+#: the person got up there. An upright track elsewhere (a ghost, another person) does not
+#: end it, nor does it move the target.
+VERIFY_RELEASE_M = 1.0
+#: ... and upright there for this long without a break (s): a lying person's track height
+#: flickers above ``low_height_m`` for a frame or two (a raised arm, a multipath point).
+VERIFY_UPRIGHT_S = 2.0
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -116,6 +125,7 @@ class _Verification:
     viewpoint_xy: F64 | None
     reason: str
     reached_s: float | None = None
+    upright_since_s: float | None = None
 
 
 class FollowController:
@@ -267,10 +277,17 @@ class FollowController:
             top = float(leader.height_m) if np.isfinite(leader.height_m) else 2.0 * leader.state[2]
             if top < cfg.low_height_m:
                 self._low_since = t_s if self._low_since is None else self._low_since
+                if self._verify is not None:
+                    self._verify.upright_since_s = None
             else:
                 self._low_since = None
-                if self._verify is not None and t_s - self._verify.since_s > 1.0:
-                    self._verify = None  # tracked upright again: back to following
+                v = self._verify
+                if v is not None and _near(leader, v.target_xy):
+                    v.upright_since_s = t_s if v.upright_since_s is None else v.upright_since_s
+                    if t_s - v.since_s > 1.0 and t_s - v.upright_since_s >= VERIFY_UPRIGHT_S:
+                        self._verify = None  # tracked upright again: back to following
+                elif v is not None:
+                    v.upright_since_s = None
             if (
                 self._verify is None
                 and self._low_since is not None
@@ -467,7 +484,9 @@ class FollowController:
     ) -> ControlOutput:
         cfg = self.config
         self.scheduler.reset()
-        if leader is not None:
+        if leader is not None and _near(leader, v.target_xy):
+            # The person moving on the floor (or getting up) drags the target along; another
+            # track picked as leader meanwhile (a ghost of the moving robot, say) does not.
             v.target_xy = np.asarray(leader.state[:2], dtype=np.float64).copy()
         if v.viewpoint_xy is None or (
             self._stuck_since is not None and t_s - self._stuck_since > 2.0
@@ -546,6 +565,13 @@ def ramp_toward(
     w = current.wz + float(np.clip(target.wz - current.wz, -dw, dw))
     w = float(np.clip(w, -limits.max_yaw_rate_rps, limits.max_yaw_rate_rps))
     return VelocityCommand(float(v[0]), float(v[1]), w)
+
+
+def _near(track: Track, xy: F64) -> bool:
+    """Whether ``track`` is within ``VERIFY_RELEASE_M`` of the verification target ``xy``."""
+    return float(np.hypot(*(np.asarray(track.state[:2], dtype=np.float64) - xy))) <= (
+        VERIFY_RELEASE_M
+    )
 
 
 def _held(out: ControlOutput) -> ControlOutput:
