@@ -62,11 +62,30 @@ def room_occupancy(room: Room, resolution_m: float = 0.05) -> OccupancyMap:
 
 
 def room_walls(room: Room) -> NDArray[np.float64]:
-    """``(4, 4)`` wall segments ``[ax, ay, bx, by]`` of a room (for perception's ghost rule)."""
+    """``(K, 4)`` wall segments ``[ax, ay, bx, by]`` of a room (for perception's ghost rule):
+    the four outer walls, then the long faces of interior walls (boxes of kind ``"wall"``,
+    as in ``emfall.sim.home.apartment``)."""
     lx, ly, _ = room.size_m
-    return np.array(
-        [[0, 0, lx, 0], [lx, 0, lx, ly], [lx, ly, 0, ly], [0, ly, 0, 0]], dtype=np.float64
-    )
+    rows = [[0, 0, lx, 0], [lx, 0, lx, ly], [lx, ly, 0, ly], [0, ly, 0, 0]]
+    for b in room.furniture:
+        if b.kind != "wall":
+            continue
+        (x0, y0, _z0), (x1, y1, _z1) = b.min_m, b.max_m
+        if x1 - x0 <= y1 - y0:  # along y
+            rows += [[x0, y0, x0, y1], [x1, y0, x1, y1]]
+        else:
+            rows += [[x0, y0, x1, y0], [x0, y1, x1, y1]]
+    return np.array(rows, dtype=np.float64)
+
+
+def room_sight(room: Room, resolution_m: float = 0.05) -> OccupancyMap:
+    """What blocks the radar's line of sight in a room, for the controller: its outer walls
+    and its interior walls (boxes of kind ``"wall"``); furniture does not."""
+    bounds, _boxes = room_footprints(room)
+    walls = [
+        (b.min_m[0], b.max_m[0], b.min_m[1], b.max_m[1]) for b in room.furniture if b.kind == "wall"
+    ]
+    return OccupancyMap.from_boxes(bounds, walls, resolution_m=resolution_m)
 
 
 @dataclass(slots=True)
@@ -112,8 +131,7 @@ class TrackFollowingHook:
         occ = sight = None
         if room is not None:
             occ = room_occupancy(room, config.control.map_resolution_m)
-            bounds, _boxes = room_footprints(room)
-            sight = OccupancyMap.from_boxes(bounds, resolution_m=config.control.map_resolution_m)
+            sight = room_sight(room, config.control.map_resolution_m)
         self.controller = (
             controller
             if controller is not None

@@ -98,3 +98,29 @@ def test_evaluate_continuity_is_the_same_command(
         main(["evaluate", "--help"])
     assert "continuity" in capsys.readouterr().out
     assert main(["evaluate", "continuity", "--duration", "0", "--out", str(out)]) == 2
+
+
+def test_the_walking_person_steps_around_the_robot_or_waits() -> None:
+    from emfall.control import OccupancyMap
+    from emfall.eval.continuity_home import MAX_WAIT_S, PERSON_KEEP_M, YieldingWalker
+
+    wp = np.array([[0.5, 2.0], [6.5, 2.0]])
+    day = DaySchedule((Segment(0.0, 6.0, "walk", wp, 1.0), Segment(6.0, 60.0, "stand", wp[1:])), ())
+    robot = np.array([3.5, 2.0])  # standing on the person's line
+    open_room = OccupancyMap.from_boxes((0.0, 7.0, 0.0, 4.0))
+    walker = YieldingWalker(day, open_room)
+    path = np.array([walker.step(0.05, robot)[0] for _ in range(400)])
+    dist = np.hypot(*(path - robot).T)
+    assert dist.min() >= PERSON_KEEP_M - 0.06  # around it, not through it
+    assert path[-1, 0] == pytest.approx(6.5, abs=0.05)  # and on to the goal
+    assert walker.sidestepped_s > 0.0
+    # A 1 m corridor (walls at y 1.5 and 2.5): no room to step aside, so the person waits,
+    # for at most MAX_WAIT_S, then walks on.
+    corridor = OccupancyMap.from_boxes((0.0, 7.0, 0.0, 4.0), [(0, 7, 0, 1.5), (0, 7, 2.5, 4)])
+    walker = YieldingWalker(day, corridor)
+    path = np.array([walker.step(0.05, robot)[0] for _ in range(200)])
+    assert walker.waited_s == pytest.approx(200 * 0.05 - (3.5 - PERSON_KEEP_M - 0.5), abs=0.3)
+    assert np.hypot(*(path - robot).T).min() >= PERSON_KEEP_M - 0.06
+    path = np.array([walker.step(0.05, robot)[0] for _ in range(400)])
+    assert walker.waited_s == pytest.approx(MAX_WAIT_S, abs=0.1)  # no deadlock: on it goes
+    assert path[-1, 0] > robot[0]

@@ -363,14 +363,15 @@ class FollowController:
     def _local_goal(
         self, t_s: float, pose: F64, goal: F64, look_at: F64 | None
     ) -> tuple[F64, F64 | None]:
-        """The goal itself when the map shows a straight line to it; otherwise a waypoint
-        up to 2 m along the shortest route (through doorways), facing the way.
+        """The goal itself when the robot's body fits along the straight line to it
+        (``_body_fits``); otherwise a waypoint up to 2 m along the shortest route (through
+        doorways), facing the way.
 
         The dynamic window is local: a goal in the next room, behind a wall, would leave it
         in a dead end. The route is recomputed when the goal moved by 0.3 m or after 1 s.
         """
         occ = self.occupancy
-        if occ.is_empty or occ.line_of_sight(pose[:2], goal):
+        if occ.is_empty or self._body_fits(pose[:2], goal):
             self._route = None
             return goal, look_at
         cached = self._route
@@ -389,9 +390,21 @@ class FollowController:
         for k in range(k0 + 1, path.shape[0]):
             if along[k] - along[k0] > 2.0:
                 break
-            if occ.line_of_sight(pose[:2], path[k]):
+            if self._body_fits(pose[:2], path[k]):
                 best = path[k]
         return np.asarray(best, dtype=np.float64), None
+
+    def _body_fits(self, a: F64, b: F64) -> bool:
+        """Whether the robot's body fits along the straight segment ``a → b``: every point of
+        it (every 5 cm) at least ``robot_radius_m`` from an obstacle, or no closer than at
+        ``a`` (a robot already near a table may drive away from it). A thin line of sight
+        is not enough: a straight line grazing a table corner left the dynamic window in a
+        local minimum, stopped in front of it."""
+        n = max(int(np.ceil(float(np.hypot(*(b - a))) / 0.05)), 1)
+        pts = a[None, :] + (b - a)[None, :] * np.linspace(0.0, 1.0, n + 1)[:, None]
+        clear = self.occupancy.clearance(pts)
+        need = min(self.config.robot_radius_m, float(clear[0]))
+        return bool(np.all(clear[1:] >= need - 1e-9))
 
     def _do_follow(
         self, t_s: float, dt: float, pose: F64, leader: Track, obstacles: F64

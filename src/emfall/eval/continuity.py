@@ -9,7 +9,10 @@ body (floor to top-of-body height, at least 0.1 m of it) is inside the elevation
 view at that distance. The robot's controller gets perception-like tracks from that view
 model: the person's position with 0.1 m noise while in view, coasting (no measurement) after,
 deleted after 5 s (60 s when last seen low, as perception keeps a fallen person); the pet
-likewise (``is_human = False``). A fall counts as *detected* when its drop (the second
+likewise (``is_human = False``). In the robot settings the person walks around the robot
+rather than through it (``YieldingWalker``: a side-step, or a wait of at most 20 s where the
+robot blocks a doorway), so their day runs late by the waits; the fixed settings keep the
+schedule's clock (nothing is in the way). A fall counts as *detected* when its drop (the second
 before and after it) is in view and the person lying on the floor is then in view for
 ``post_fall_s`` within ``confirm_window_s``; the latency is the time from the drop to that
 confirmation. So the fall detector is taken as perfect given the view: the table isolates
@@ -26,7 +29,7 @@ verification, to count the falls confirmed only thanks to it.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -39,6 +42,7 @@ from emfall.control import FollowController, OccupancyMap
 from emfall.eval.continuity_home import (
     Apartment,
     DaySchedule,
+    YieldingWalker,
     default_apartment,
     make_day,
     pet_walk,
@@ -99,10 +103,15 @@ class SettingResult:
     missed_out_of_view: int = 0
     distance_travelled_m: float = float("nan")
     min_person_distance_m: float = float("nan")
-    #: Share of the time the person was closer than rho - 0.3 m (the model's person walks
-    #: its own lines and does not step around the robot).
+    #: Share of the time the person was closer than rho - 0.3 m (rho binds the robot; the
+    #: person only keeps ``PERSON_KEEP_M`` from it when walking by).
     inside_rho_share: float = float("nan")
     verified: int = 0
+    #: 5th percentile of the robot–person distance over the day (m).
+    p5_person_distance_m: float = float("nan")
+    #: Time the person waited for the robot to clear the way, and walked side-stepped (s).
+    person_waited_s: float = float("nan")
+    person_sidestepped_s: float = float("nan")
 
     def summary(self) -> dict[str, Any]:
         lat = float(np.median(self.latencies_s)) if self.latencies_s else float("nan")
@@ -115,6 +124,9 @@ class SettingResult:
             "falls_missed_out_of_view": self.missed_out_of_view,
             "robot_distance_travelled_m": round(self.distance_travelled_m, 1),
             "min_robot_person_distance_m": round(self.min_person_distance_m, 2),
+            "p5_robot_person_distance_m": round(self.p5_person_distance_m, 2),
+            "person_waited_for_robot_s": round(self.person_waited_s, 1),
+            "person_sidestepped_s": round(self.person_sidestepped_s, 1),
             "time_closer_than_rho_minus_0.3m_share": round(self.inside_rho_share, 4),
             "drops_sent_to_verification": self.verified,
         }
@@ -134,16 +146,18 @@ class ContinuityResult:
         rows = [s.summary() for s in self.settings]
         head = (
             "| setting | time tracked | falls detected / occurred | median latency (s) | "
-            "missed out of view | robot travelled (m) | min robot–person (m) | "
-            "time within rho - 0.3 m |\n"
-            "|---|---|---|---|---|---|---|---|\n"
+            "missed out of view | robot travelled (m) | robot–person min / p5 (m) | "
+            "time within rho - 0.3 m | person waited / side-stepped (s) |\n"
+            "|---|---|---|---|---|---|---|---|---|\n"
         )
         body = "".join(
             f"| {r['setting']} | {100 * r['time_tracked_share']:.1f} % | "
             f"{r['falls_detected']} / {r['falls_occurred']} | "
             f"{r['median_detection_latency_s']} | {r['falls_missed_out_of_view']} | "
-            f"{r['robot_distance_travelled_m']} | {r['min_robot_person_distance_m']} | "
-            f"{r['time_closer_than_rho_minus_0.3m_share']} |\n"
+            f"{r['robot_distance_travelled_m']} | {r['min_robot_person_distance_m']} / "
+            f"{r['p5_robot_person_distance_m']} | "
+            f"{r['time_closer_than_rho_minus_0.3m_share']} | "
+            f"{r['person_waited_for_robot_s']} / {r['person_sidestepped_s']} |\n"
             for r in rows
         )
         return head + body
@@ -159,7 +173,7 @@ class ContinuityResult:
 
 def _score_falls(
     res: SettingResult,
-    day: DaySchedule,
+    falls: Sequence[tuple[float, F64]],
     times: F64,
     seen_fn: Callable[[int, float], bool],
     *,
@@ -167,8 +181,8 @@ def _score_falls(
     confirm_window_s: float,
     dt: float,
 ) -> None:
-    res.falls = len(day.falls)
-    for t_f, _p in day.falls:
+    res.falls = len(falls)
+    for t_f, _p in falls:
         drop = (times >= t_f - 1.0) & (times <= t_f + 1.0)
         drop_seen = bool(np.any(res.in_view[drop]))
         acc, t_conf = 0.0, None
@@ -213,7 +227,7 @@ def _fixed_setting(
         )
     res = SettingResult(name, vis)
     _score_falls(
-        res, day, times, lambda k, _t: bool(vis[k]), dt=float(times[1] - times[0]), **score
+        res, day.falls, times, lambda k, _t: bool(vis[k]), dt=float(times[1] - times[0]), **score
     )
     return res
 
@@ -265,7 +279,11 @@ def _robot_setting(
     poses = np.zeros((times.shape[0], 2))
     dists = np.zeros(times.shape[0])
     memory: dict[int, tuple[F64, F64, float, float]] = {}  # tid -> (xy, v, top, t_seen)
-    falls = list(day.falls)
+    # The person steps around the robot (or waits for it): their schedule runs late by the
+    # waits, so a fall strikes at its schedule time on the person's clock.
+    walker = YieldingWalker(day, occ)
+    falls: list[tuple[float, F64]] = []
+    pending = list(day.falls)
     notified: set[int] = set()
     # Localised on its map (the G1 carries a LiDAR): odometry = the true pose.
     with SimRobot(platform, truth_odometry=True) as robot:
@@ -280,8 +298,12 @@ def _robot_setting(
             # Odometry drift: tracks are expressed in the odometry frame, like perception's.
             T_err = odo.T_WR @ np.linalg.inv(T)
             tracks: list[Track] = []
-            for tid, sched, human in ((1, day, True), (2, pet, False)):
-                xy, v, top, kind = sched.state(t)
+            person = walker.step(dt if k else 0.0, r_xy)
+            while pending and walker.tau_s >= pending[0][0]:
+                falls.append((t, person[0].copy()))
+                pending.pop(0)
+            for tid, human in ((1, True), (2, False)):
+                xy, v, top, kind = person if human else pet.state(t)
                 if not human:
                     top = 0.35
                 seen = in_view(
@@ -326,9 +348,12 @@ def _robot_setting(
     res = SettingResult(name, vis)
     res.distance_travelled_m = float(np.sum(np.hypot(*np.diff(poses, axis=0).T)))
     res.min_person_distance_m = float(dists.min())
+    res.p5_person_distance_m = float(np.percentile(dists, 5.0))
+    res.person_waited_s = walker.waited_s
+    res.person_sidestepped_s = walker.sidestepped_s
     res.inside_rho_share = float(np.mean(dists < c.capture_distance_m - 0.3))
     res.verified = len(notified)
-    _score_falls(res, day, times, lambda k, _t: bool(lying_seen[k]), dt=dt, **score)
+    _score_falls(res, falls, times, lambda k, _t: bool(lying_seen[k]), dt=dt, **score)
     return res
 
 

@@ -13,15 +13,23 @@ A pet wanders between random free spots.
 
 from __future__ import annotations
 
-from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from emfall.control import OccupancyMap
+from emfall.sim.home.apartment import APARTMENT_PLAN, ApartmentPlan, door_route
 
-__all__ = ["Apartment", "DaySchedule", "Segment", "default_apartment", "make_day", "pet_walk"]
+__all__ = [
+    "Apartment",
+    "DaySchedule",
+    "Segment",
+    "YieldingWalker",
+    "default_apartment",
+    "make_day",
+    "pet_walk",
+]
 
 F64 = NDArray[np.float64]
 Box = tuple[float, float, float, float]
@@ -54,77 +62,36 @@ class Apartment:
 
     def room_of(self, xy: F64) -> str:
         """The room containing ``xy`` (the nearest room for a point in a doorway)."""
-        best, best_d = "", np.inf
-        for name, (x0, x1, y0, y1) in self.rooms.items():
-            dx = max(x0 - xy[0], 0.0, xy[0] - x1)
-            dy = max(y0 - xy[1], 0.0, xy[1] - y1)
-            d = float(np.hypot(dx, dy))
-            if d < best_d:
-                best, best_d = name, d
-        return best
+        return self._plan().room_of(xy)
 
     def path(self, a: F64, b: F64) -> F64:
         """``(K, 2)`` waypoints from ``a`` to ``b`` through door centres (rooms graph, BFS)."""
-        ra, rb = self.room_of(a), self.room_of(b)
-        prev: dict[str, tuple[str, tuple[float, float]] | None] = {ra: None}
-        queue = deque([ra])
-        while queue:
-            r = queue.popleft()
-            for u, v, c in self.doors:
-                for x, y in ((u, v), (v, u)):
-                    if x == r and y not in prev:
-                        prev[y] = (r, c)
-                        queue.append(y)
-        pts: list[tuple[float, float]] = []
-        r = rb
-        while prev.get(r) is not None:
-            entry = prev[r]
-            if entry is None:
-                break
-            r, c = entry
-            pts.append(c)
-        return np.array([tuple(a), *reversed(pts), tuple(b)], dtype=np.float64)
+        return door_route(self._plan(), a, b)
+
+    def _plan(self) -> ApartmentPlan:
+        return ApartmentPlan(
+            self.bounds,
+            APARTMENT_PLAN.height_m,
+            self.walls,
+            (),
+            self.rooms,
+            self.doors,
+            self.places,
+        )
 
 
 def default_apartment() -> Apartment:
-    """The four-room apartment of the module docstring."""
-    walls: tuple[Box, ...] = (
-        (5.0, 5.1, 0.0, 1.45),
-        (5.0, 5.1, 2.45, 4.1),
-        (5.0, 5.1, 4.1, 7.6),  # bedroom | bathroom: no door
-        (0.0, 1.95, 4.0, 4.1),
-        (2.95, 5.95, 4.0, 4.1),
-        (6.95, 8.6, 4.0, 4.1),
-        (7.6, 8.6, 4.1, 7.6),  # closet block beside the bathroom
+    """The four-room apartment of the module docstring: ``emfall.sim.home.apartment``'s
+    ``APARTMENT_PLAN`` (the radar simulator's apartment), as a floor plan."""
+    plan = APARTMENT_PLAN
+    return Apartment(
+        plan.bounds,
+        plan.walls,
+        tuple(f.footprint for f in plan.furniture),
+        dict(plan.rooms),
+        plan.doors,
+        dict(plan.places),
     )
-    furniture: tuple[Box, ...] = (
-        (0.2, 1.9, 3.1, 3.9),  # sofa
-        (0.6, 1.6, 1.9, 2.4),  # coffee table
-        (3.9, 4.9, 0.1, 0.5),  # tv cabinet
-        (6.3, 7.5, 1.5, 2.3),  # kitchen table
-        (5.2, 8.5, 0.1, 0.7),  # counter
-        (0.3, 2.3, 5.6, 7.4),  # bed
-        (3.6, 4.9, 7.0, 7.5),  # wardrobe
-        (5.2, 7.4, 6.8, 7.5),  # bathtub
-    )
-    rooms = {
-        "living_room": (0.0, 5.0, 0.0, 4.0),
-        "kitchen": (5.1, 8.6, 0.0, 4.0),
-        "bedroom": (0.0, 5.0, 4.1, 7.6),
-        "bathroom": (5.1, 7.6, 4.1, 7.6),
-    }
-    doors = (
-        ("living_room", "kitchen", (5.05, 1.95)),
-        ("living_room", "bedroom", (2.45, 4.05)),
-        ("kitchen", "bathroom", (6.45, 4.05)),
-    )
-    places = {
-        "living_room": ((1.1, 2.8, "sit"), (3.5, 1.5, "stand"), (4.2, 3.0, "stand")),
-        "kitchen": ((6.9, 1.1, "stand"), (6.9, 2.7, "sit"), (8.0, 3.2, "stand")),
-        "bedroom": ((1.3, 5.9, "bed"), (3.8, 6.3, "stand"), (3.0, 5.0, "stand")),
-        "bathroom": ((6.3, 5.4, "stand"), (5.8, 6.2, "sit")),
-    }
-    return Apartment((0.0, 8.6, 0.0, 7.6), walls, furniture, rooms, doors, places)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -238,3 +205,93 @@ def pet_walk(home: Apartment, duration_s: float, rng: np.random.Generator) -> Da
         segs.append(Segment(t, t + rest, "stand", xy[None, :].copy()))
         t += rest
     return DaySchedule(tuple(segs), ())
+
+
+#: Closest a walking person lets the robot's centre come before stepping aside or waiting (m):
+#: robot radius 0.25 + a shoulder half-width 0.25 + 0.3 m of personal space.
+PERSON_KEEP_M = 0.8
+#: Largest side-step off the walking line (m; beyond ``PERSON_KEEP_M``, to pass) and the
+#: lateral speed of stepping (m/s).
+SIDESTEP_MAX_M = 1.0
+SIDESTEP_MPS = 0.6
+#: Longest a person waits for the robot to clear the way before walking on regardless (s).
+MAX_WAIT_S = 20.0
+
+
+@dataclass(slots=True)
+class YieldingWalker:
+    """The day's person walking around the robot instead of through it (issue 12 item 2).
+
+    The person keeps their own schedule clock ``tau_s``. On a walk, when the next position
+    would come within ``PERSON_KEEP_M`` of the robot and closer than now, they step aside
+    (perpendicular to the walking line, away from the robot, up to ``SIDESTEP_MAX_M`` at
+    ``SIDESTEP_MPS``, only into free space of ``occupancy``); if that is not enough (a
+    doorway the robot stands in), they wait, their clock standing still, for at most
+    ``MAX_WAIT_S``. Staying (sitting, lying, a fall) is never interrupted. So the schedule
+    runs late by the waits: a fall strikes at schedule time, later in the day's time.
+    """
+
+    day: DaySchedule
+    occupancy: OccupancyMap
+    tau_s: float = 0.0
+    offset: F64 = field(default_factory=lambda: np.zeros(2))
+    waited_s: float = 0.0
+    waiting_s: float = 0.0
+    sidestepped_s: float = 0.0
+
+    def step(self, dt_s: float, robot_xy: F64) -> tuple[F64, F64, float, str]:
+        """Advance by ``dt_s`` with the robot at ``robot_xy``; ``(xy, v, top, kind)``."""
+        now_xy, _v, _top, _kind = self.day.state(self.tau_s)
+        here = now_xy + self.offset
+        xy, v, top, kind = self.day.state(self.tau_s + dt_s)
+        if kind != "walk":
+            self.tau_s += dt_s
+            self.waiting_s = 0.0
+            return self._relax(xy, dt_s, robot_xy), v, top, kind
+        d_here = float(np.hypot(*(here - robot_xy)))
+        d_next = float(np.hypot(*(xy + self.offset - robot_xy)))
+        if d_next >= PERSON_KEEP_M or d_next >= d_here or self.waiting_s >= MAX_WAIT_S:
+            self.tau_s += dt_s
+            if d_next >= PERSON_KEEP_M or d_next >= d_here:
+                self.waiting_s = 0.0  # (after a wait too long: pushing past, until clear)
+            return self._relax(xy, dt_s, robot_xy), v, top, kind
+        # Step aside, to the side of the walking line away from the robot: walking on if
+        # that keeps the distance, else stepping sideways on the spot.
+        n = np.array([-v[1], v[0]])
+        side = 1.0 if float(np.dot(here - robot_xy, n)) >= 0.0 else -1.0
+        lateral = float(np.dot(self.offset, n)) + side * SIDESTEP_MPS * dt_s
+        lateral = float(np.clip(lateral, -SIDESTEP_MAX_M, SIDESTEP_MAX_M))
+        for base, advance in ((xy, True), (now_xy, False)):
+            stepped = base + lateral * n
+            free = float(self.occupancy.clearance(stepped[None, :])[0]) > 0.25
+            d = float(np.hypot(*(stepped - robot_xy)))
+            if free and (d >= PERSON_KEEP_M or d > d_here - 1e-9):
+                self.offset = lateral * n
+                self.sidestepped_s += dt_s
+                if advance:
+                    self.tau_s += dt_s
+                    self.waiting_s = 0.0
+                    return stepped, v, top, kind
+                self.waiting_s += dt_s
+                self.waited_s += dt_s
+                return stepped, np.zeros(2), top, "stand"
+        self.waiting_s += dt_s
+        self.waited_s += dt_s
+        return here, np.zeros(2), top, "stand"
+
+    def _relax(self, xy: F64, dt_s: float, robot_xy: F64) -> F64:
+        """Drift back onto the schedule's line at the side-step speed, into free space and
+        not closer to the robot than ``PERSON_KEEP_M``."""
+        norm = float(np.hypot(*self.offset))
+        if norm == 0.0:
+            return xy.copy()
+        back = self.offset * (max(norm - SIDESTEP_MPS * dt_s, 0.0) / norm)
+        p = xy + back
+        if float(np.hypot(*(p - robot_xy))) < PERSON_KEEP_M:
+            back = self.offset  # still passing the robot: keep the side-step
+            p = xy + back
+        if float(self.occupancy.clearance(p[None, :])[0]) > 0.25:
+            self.offset = back
+        else:
+            self.offset = np.zeros(2)  # the schedule's line is free space by construction
+        return xy + self.offset
