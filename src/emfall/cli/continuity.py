@@ -11,6 +11,7 @@ from emfall.cli._common import add_config_argument
 
 EXAMPLE = """example:
   emfall evaluate continuity --duration 1800 --seed 0 --falls 3 --out results/continuity
+  emfall evaluate continuity --model radar --duration 240 --falls 2 --out results/cont-radar
   emfall continuity ...   (the same command, kept as an alias)
 """
 
@@ -19,8 +20,9 @@ DESCRIPTION = (
     "Run one simulated day in a four-room apartment with (a) one fixed radar in the "
     "living room, (b) one fixed radar per room and (c) the robot following with "
     "emfall.control (and (c') without active verification); write continuity.json, "
-    "continuity.md (the table) and coverage.png. Floor-plan view model, see "
-    "emfall.eval.continuity."
+    "continuity.md (the table) and coverage.png. --model floor-plan (default): the view "
+    "model of emfall.eval.continuity, a perfect detector whenever in view; --model radar: "
+    "the radar simulator's apartment through the real Pipeline (emfall.eval.continuity_radar)."
 )
 HELP = "mobile vs fixed radar: time tracked and falls detected over a simulated day"
 
@@ -30,6 +32,15 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="random seed (0)")
     p.add_argument("--falls", type=int, default=3, help="falls during the day (3)")
     p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument(
+        "--model",
+        choices=("floor-plan", "radar"),
+        default="floor-plan",
+        help="floor-plan: the view model with a perfect detector in view (default, fast); "
+        "radar: the radar simulator's apartment with every frame through the Pipeline, "
+        "falls detected by the real detector (slow: about 0.1 s CPU per simulated second "
+        "and setting; use days of minutes)",
+    )
     add_config_argument(p)
     p.set_defaults(func=run)
 
@@ -79,16 +90,28 @@ def run(args: argparse.Namespace) -> int:
     if args.out.exists() and not args.out.is_dir():
         raise ConfigError(f"--out {args.out} exists and is not a folder")
     config = load_cli_config(args.config)
-    # two robot settings (with and without verification), one unit per control step
-    total = 2 * math.ceil(args.duration / config.control.observation_period_s)
-    with counted("robot settings", total) as advance:
-        result = run_continuity(
-            duration_s=args.duration,
-            seed=args.seed,
-            n_falls=args.falls,
-            config=config,
-            progress=advance,
-        )
+    if args.model == "radar":
+        from emfall.eval.continuity_radar import run_continuity_radar
+
+        with counted("simulations", 6) as advance:
+            result = run_continuity_radar(
+                duration_s=args.duration,
+                seed=args.seed,
+                n_falls=args.falls,
+                config=config,
+                progress=advance,
+            )
+    else:
+        # two robot settings (with and without verification), one unit per control step
+        total = 2 * math.ceil(args.duration / config.control.observation_period_s)
+        with counted("robot settings", total) as advance:
+            result = run_continuity(
+                duration_s=args.duration,
+                seed=args.seed,
+                n_falls=args.falls,
+                config=config,
+                progress=advance,
+            )
     paths = write_report(result, args.out)
     print(paths["md"].read_text(encoding="utf-8"), end="")
     print(f"wrote {paths['json']}, {paths['md']}, {paths['png']}")

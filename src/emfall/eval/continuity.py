@@ -112,6 +112,8 @@ class SettingResult:
     #: Time the person waited for the robot to clear the way, and walked side-stepped (s).
     person_waited_s: float = float("nan")
     person_sidestepped_s: float = float("nan")
+    #: Fall events raised where nobody fell (a real detector only; NaN in the view model).
+    false_alarms: float = float("nan")
 
     def summary(self) -> dict[str, Any]:
         lat = float(np.median(self.latencies_s)) if self.latencies_s else float("nan")
@@ -129,6 +131,7 @@ class SettingResult:
             "person_sidestepped_s": round(self.person_sidestepped_s, 1),
             "time_closer_than_rho_minus_0.3m_share": round(self.inside_rho_share, 4),
             "drops_sent_to_verification": self.verified,
+            "false_fall_alarms": self.false_alarms,
         }
 
 
@@ -147,8 +150,8 @@ class ContinuityResult:
         head = (
             "| setting | time tracked | falls detected / occurred | median latency (s) | "
             "missed out of view | robot travelled (m) | robot–person min / p5 (m) | "
-            "time within rho - 0.3 m | person waited / side-stepped (s) |\n"
-            "|---|---|---|---|---|---|---|---|---|\n"
+            "time within rho - 0.3 m | person waited / side-stepped (s) | false alarms |\n"
+            "|---|---|---|---|---|---|---|---|---|---|\n"
         )
         body = "".join(
             f"| {r['setting']} | {100 * r['time_tracked_share']:.1f} % | "
@@ -157,7 +160,8 @@ class ContinuityResult:
             f"{r['robot_distance_travelled_m']} | {r['min_robot_person_distance_m']} / "
             f"{r['p5_robot_person_distance_m']} | "
             f"{r['time_closer_than_rho_minus_0.3m_share']} | "
-            f"{r['person_waited_for_robot_s']} / {r['person_sidestepped_s']} |\n"
+            f"{r['person_waited_for_robot_s']} / {r['person_sidestepped_s']} | "
+            f"{r['false_fall_alarms']} |\n"
             for r in rows
         )
         return head + body

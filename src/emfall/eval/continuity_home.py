@@ -142,9 +142,19 @@ def _along(wp: F64, s_m: float) -> tuple[F64, F64]:
 
 
 def make_day(
-    home: Apartment, duration_s: float, rng: np.random.Generator, *, n_falls: int = 3
+    home: Apartment,
+    duration_s: float,
+    rng: np.random.Generator,
+    *,
+    n_falls: int = 3,
+    falls_on_time: bool = False,
 ) -> DaySchedule:
-    """A day of ``duration_s`` with ``n_falls`` falls during walks (see the module docstring)."""
+    """A day of ``duration_s`` with up to ``n_falls`` falls during walks (module docstring).
+
+    A stay may last past a fall's time, which then strikes on the next walk, or never when
+    the day ends first. ``falls_on_time`` shortens such stays (to 2 s at least) so every fall
+    strikes about on time: short days keep their falls.
+    """
     fall_times = sorted(rng.uniform(0.1, 0.85, n_falls) * duration_s)
     dwell = {"stand": (10.0, 60.0), "sit": (30.0, 240.0), "bed": (120.0, 600.0)}
     segs: list[Segment] = []
@@ -178,6 +188,8 @@ def make_day(
         if room == "bathroom":
             lo, hi = 60.0, 240.0
         stay = float(rng.uniform(lo, hi))
+        if falls_on_time and fall_times:
+            stay = min(stay, max(fall_times[0] - t, 2.0))
         segs.append(Segment(t, t + stay, act, xy[None, :].copy()))
         t += stay
     return DaySchedule(tuple(segs), tuple(falls))
@@ -240,58 +252,48 @@ class YieldingWalker:
     sidestepped_s: float = 0.0
 
     def step(self, dt_s: float, robot_xy: F64) -> tuple[F64, F64, float, str]:
-        """Advance by ``dt_s`` with the robot at ``robot_xy``; ``(xy, v, top, kind)``."""
+        """Advance by ``dt_s`` with the robot at ``robot_xy``; ``(xy, v, top, kind)``.
+
+        Candidate moves, in order of preference: on along the schedule drifting back to its
+        line (``SIDESTEP_MPS``), on with the side-step held, on stepping further aside, a
+        side-step on the spot; the first that lands in free space and keeps
+        ``PERSON_KEEP_M`` from the robot (or does not come closer) is taken, else the person
+        waits. The schedule's own line counts as free (it is, by construction).
+        """
         now_xy, _v, _top, _kind = self.day.state(self.tau_s)
         here = now_xy + self.offset
         xy, v, top, kind = self.day.state(self.tau_s + dt_s)
-        if kind != "walk":
-            self.tau_s += dt_s
-            self.waiting_s = 0.0
-            return self._relax(xy, dt_s, robot_xy), v, top, kind
         d_here = float(np.hypot(*(here - robot_xy)))
-        d_next = float(np.hypot(*(xy + self.offset - robot_xy)))
-        if d_next >= PERSON_KEEP_M or d_next >= d_here or self.waiting_s >= MAX_WAIT_S:
-            self.tau_s += dt_s
-            if d_next >= PERSON_KEEP_M or d_next >= d_here:
-                self.waiting_s = 0.0  # (after a wait too long: pushing past, until clear)
-            return self._relax(xy, dt_s, robot_xy), v, top, kind
-        # Step aside, to the side of the walking line away from the robot: walking on if
-        # that keeps the distance, else stepping sideways on the spot.
-        n = np.array([-v[1], v[0]])
-        side = 1.0 if float(np.dot(here - robot_xy, n)) >= 0.0 else -1.0
-        lateral = float(np.dot(self.offset, n)) + side * SIDESTEP_MPS * dt_s
-        lateral = float(np.clip(lateral, -SIDESTEP_MAX_M, SIDESTEP_MAX_M))
-        for base, advance in ((xy, True), (now_xy, False)):
-            stepped = base + lateral * n
-            free = float(self.occupancy.clearance(stepped[None, :])[0]) > 0.25
-            d = float(np.hypot(*(stepped - robot_xy)))
-            if free and (d >= PERSON_KEEP_M or d > d_here - 1e-9):
-                self.offset = lateral * n
+        norm = float(np.hypot(*self.offset))
+        back = self.offset * (max(norm - SIDESTEP_MPS * dt_s, 0.0) / norm) if norm else self.offset
+        pushing = self.waiting_s >= MAX_WAIT_S
+        cands: list[tuple[F64, F64, bool]] = [(xy, back, True), (xy, self.offset, True)]
+        if kind == "walk" and not pushing:
+            n = np.array([-v[1], v[0]])
+            side = 1.0 if float(np.dot(here - robot_xy, n)) >= 0.0 else -1.0
+            lateral = float(np.dot(self.offset, n)) + side * SIDESTEP_MPS * dt_s
+            aside = float(np.clip(lateral, -SIDESTEP_MAX_M, SIDESTEP_MAX_M)) * n
+            cands += [(xy, aside, True), (now_xy, aside, False)]
+        for base, off, advance in cands:
+            pos = base + off
+            on_line = float(np.hypot(*off)) < 1e-9
+            if not on_line and float(self.occupancy.clearance(pos[None, :])[0]) <= 0.25:
+                continue
+            d = float(np.hypot(*(pos - robot_xy)))
+            keeps = d >= PERSON_KEEP_M or d >= d_here - 1e-9
+            if not (keeps or (pushing and advance) or kind != "walk"):
+                continue
+            self.offset = off
+            if float(np.hypot(*off)) > 0.05:
                 self.sidestepped_s += dt_s
-                if advance:
-                    self.tau_s += dt_s
-                    self.waiting_s = 0.0
-                    return stepped, v, top, kind
-                self.waiting_s += dt_s
-                self.waited_s += dt_s
-                return stepped, np.zeros(2), top, "stand"
+            if advance:
+                self.tau_s += dt_s
+                if keeps:
+                    self.waiting_s = 0.0  # (pushing past after a too long wait: until clear)
+                return pos, v, top, kind
+            self.waiting_s += dt_s
+            self.waited_s += dt_s
+            return pos, np.zeros(2), top, "stand"
         self.waiting_s += dt_s
         self.waited_s += dt_s
-        return here, np.zeros(2), top, "stand"
-
-    def _relax(self, xy: F64, dt_s: float, robot_xy: F64) -> F64:
-        """Drift back onto the schedule's line at the side-step speed, into free space and
-        not closer to the robot than ``PERSON_KEEP_M``."""
-        norm = float(np.hypot(*self.offset))
-        if norm == 0.0:
-            return xy.copy()
-        back = self.offset * (max(norm - SIDESTEP_MPS * dt_s, 0.0) / norm)
-        p = xy + back
-        if float(np.hypot(*(p - robot_xy))) < PERSON_KEEP_M:
-            back = self.offset  # still passing the robot: keep the side-step
-            p = xy + back
-        if float(self.occupancy.clearance(p[None, :])[0]) > 0.25:
-            self.offset = back
-        else:
-            self.offset = np.zeros(2)  # the schedule's line is free space by construction
-        return xy + self.offset
+        return here, np.zeros(2), top, "stand" if kind == "walk" else kind
