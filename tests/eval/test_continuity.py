@@ -124,3 +124,9 @@ def test_the_walking_person_steps_around_the_robot_or_waits() -> None:
     path = np.array([walker.step(0.05, robot)[0] for _ in range(400)])
     assert walker.waited_s == pytest.approx(MAX_WAIT_S, abs=0.1)  # no deadlock: on it goes
     assert path[-1, 0] > robot[0]
+    # Pushing past from a side-step that runs into a wall: back onto the line, not stuck.
+    walker = YieldingWalker(day, corridor, offset=np.array([0.0, 0.4]), waiting_s=MAX_WAIT_S)
+    walker.tau_s = 2.0
+    xy, *_ = walker.step(0.05, robot)
+    assert walker.tau_s > 2.0
+    assert xy[1] == pytest.approx(2.0)

@@ -268,6 +268,8 @@ class YieldingWalker:
         back = self.offset * (max(norm - SIDESTEP_MPS * dt_s, 0.0) / norm) if norm else self.offset
         pushing = self.waiting_s >= MAX_WAIT_S
         cands: list[tuple[F64, F64, bool]] = [(xy, back, True), (xy, self.offset, True)]
+        if pushing:
+            cands.append((xy, np.zeros(2), True))  # the line itself is always free
         if kind == "walk" and not pushing:
             n = np.array([-v[1], v[0]])
             side = 1.0 if float(np.dot(here - robot_xy, n)) >= 0.0 else -1.0
