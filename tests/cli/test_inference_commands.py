@@ -111,8 +111,8 @@ def test_train_twice_identical_then_detect_and_evaluate(
     for row in ("without temporal analysis", "without post-fall", "without pre-fall",
                 "2 layers", "3 layers", "4 layers", "0.5 s", "1.0 s", "1.5 s"):  # fmt: skip
         assert f"| {row} |" in md
-    for title in ("Training time per method", "Hard negatives", "Leave-one-subject-out",
-                  "Leave-one-room-out"):  # fmt: skip
+    for title in ("Training time per method", "Hard negatives", "Leave-subject-out",
+                  "Leave-room-out (room_id)"):  # fmt: skip
         assert title in md
     for png in ("roc_pr.png", "latency_hist.png", "confusion.png"):
         assert (rep / png).stat().st_size > 1000

@@ -1,4 +1,4 @@
-"""Leave-one-group-out folds never leak a group; bootstrap intervals behave."""
+"""Leave-group-out folds never leak a group; bootstrap intervals behave."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ from emfall.eval.generalisation import (
     average_precision,
     bootstrap_ci,
     classification_metrics,
+    group_k_folds,
     leave_group_out,
 )
 
@@ -112,3 +113,44 @@ def test_metrics_with_ties_and_one_class() -> None:
     assert np.isnan(one["auroc"])
     assert np.isnan(one["fpr"])
     assert one["tpr"] == 1.0
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    st.lists(st.tuples(st.sampled_from("ABCDEFGH"), st.booleans()), min_size=4, max_size=60),
+    st.integers(2, 6),
+    st.integers(0, 3),
+)
+def test_group_k_folds_hold_out_whole_groups_and_test_each_sequence_once(
+    rows: list[tuple[str, bool]], k: int, seed: int
+) -> None:
+    groups = [g for g, _ in rows]
+    labels = [y for _, y in rows]
+    if len(set(groups)) < 2:
+        with pytest.raises(ValueError, match="at least 2 groups"):
+            group_k_folds(groups, labels, k, rng=np.random.default_rng(seed))
+        return
+    folds = group_k_folds(groups, labels, k, rng=np.random.default_rng(seed))
+    assert len(folds) <= min(k, len(set(groups)))
+    tested: list[int] = []
+    for fold in folds:
+        held = set(fold.group.split("+"))
+        assert {groups[i] for i in fold.test} == held
+        assert held.isdisjoint({groups[i] for i in fold.train})
+        assert len(fold.train) + len(fold.test) == len(rows)
+        assert {labels[i] for i in fold.train} == {True, False}
+        tested += fold.test
+    assert len(tested) == len(set(tested))
+
+
+def test_group_k_folds_test_everything_in_balanced_folds() -> None:
+    groups = [f"P{i % 12:02d}" for i in range(180)]
+    labels = [i % 2 == 0 for i in range(180)]
+    folds = group_k_folds(groups, labels, 4, rng=np.random.default_rng(0))
+    assert len(folds) == 4
+    assert sorted(i for f in folds for i in f.test) == list(range(180))
+    assert [len(f.test) for f in folds] == [45, 45, 45, 45]
+    again = group_k_folds(groups, labels, 4, rng=np.random.default_rng(0))
+    assert [f.group for f in folds] == [f.group for f in again]
+    with pytest.raises(ValueError, match="k >= 2"):
+        group_k_folds(groups, labels, 1, rng=np.random.default_rng(0))

@@ -55,7 +55,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
         "--group-folds",
         type=int,
         default=4,
-        help="leave-one-subject-out and leave-one-room-out folds (4 each; 0 = none)",
+        help="folds of leave-subject-out and leave-room-out (by the simulator's room_id): "
+        "whole subjects / rooms held out per fold, every sequence tested once (4 each; "
+        "0 = none)",
     )
     p.add_argument(
         "--tracks",
@@ -199,6 +201,8 @@ def _comparison(
     quick = bool(args.quick)
     params = {m: {"epochs": 5} for m in methods} if quick else {}
     ablation_splits = min(args.ablation_splits, 1) if quick else args.ablation_splits
+    if args.group_folds == 1:
+        raise ConfigError("argument --group-folds must be 0 or >= 2; got 1")
     group_folds = min(args.group_folds, 2) if quick else args.group_folds
     start = time.perf_counter()
     base, fit_times = run_baselines(
@@ -215,15 +219,15 @@ def _comparison(
     groups = {}
     if group_folds:
         groupings: list[tuple[str, Callable[[Any], str]]] = [
-            ("Leave-one-subject-out", lambda i: str(i.subject_id)),
-            ("Leave-one-room-out (scene families S1-S8)", lambda i: str(i.scene)),
+            ("Leave-subject-out", lambda i: str(i.subject_id)),
+            ("Leave-room-out (room_id)", lambda i: str(getattr(i, "room_id", i.scene))),
         ]
         for title, key in groupings:
             if len({key(d.info) for d in datas}) < 2:
                 continue
             groups[title] = run_group_folds(
                 datas, key, [EMFALL, *methods], config.inference, seed=args.seed,
-                max_folds=group_folds, params=params,
+                n_folds=group_folds, params=params,
                 progress=lambda it, n: progress(it, total=n, label="folds"),
             )  # fmt: skip
     elapsed = time.perf_counter() - start

@@ -8,8 +8,9 @@
   its ranking score.
 - :func:`run_ablations`: EM-Fall's protocol again with the paper's ablation settings
   (Tables IV-VI): the temporal stages, the MLP depth, the temporal window.
-- :func:`run_group_folds`: leave-one-subject-out or leave-one-room-out folds over all
-  scenario types pooled, for EM-Fall and the baselines; every sequence is tested once.
+- :func:`run_group_folds`: leave-subject-out or leave-room-out folds (k folds of whole
+  subjects or ``room_id`` values) over all scenario types pooled, for EM-Fall and the
+  baselines; every sequence is tested once.
 
 Results come as the protocol's ``SplitResult`` values, so ``summarise`` and the report
 treat every method alike.
@@ -27,7 +28,7 @@ import numpy as np
 
 from emfall.baselines import BASELINES, PersonSequence, make_baseline
 from emfall.config import InferenceConfig
-from emfall.eval.generalisation import leave_group_out
+from emfall.eval.generalisation import group_k_folds
 from emfall.eval.person import person_sequence
 from emfall.eval.protocol import (
     SequenceOutcome,
@@ -301,22 +302,20 @@ def run_group_folds(
     config: InferenceConfig,
     *,
     seed: int,
-    max_folds: int | None = None,
+    n_folds: int = 4,
     params: Mapping[str, Mapping[str, Any]] | None = None,
     progress: ProgressFn | None = None,
 ) -> dict[str, list[SequenceOutcome]]:
-    """Leave-one-group-out over ``datas`` (all scenario types pooled).
+    """Leave-group-out over ``datas`` (all scenario types pooled), ``n_folds`` folds of whole
+    groups (:func:`emfall.eval.generalisation.group_k_folds`).
 
     ``group_of(info)`` names a sequence's group (e.g. ``lambda i: i.subject_id``);
     ``methods`` may hold ``EMFALL`` and baseline keys. Returns every method's outcomes over
     all folds (each sequence tested once, by a model that never saw its group).
     """
     labels = [bool(d.info.is_fall) for d in datas]
-    folds = leave_group_out(
-        [group_of(d.info) for d in datas],
-        labels,
-        max_folds=max_folds,
-        rng=np.random.default_rng(seed),
+    folds = group_k_folds(
+        [group_of(d.info) for d in datas], labels, n_folds, rng=np.random.default_rng(seed)
     )
     persons = person_sequences(datas)
     out: dict[str, list[SequenceOutcome]] = {m: [] for m in methods}

@@ -239,9 +239,14 @@ def _group_sections(
 ) -> list[str]:
     out = ["", "# Beyond the paper's splits: unseen subjects and rooms", ""]
     out.append(
-        "Leave-one-group-out over all scenario types pooled: each sequence is tested once, by "
-        "a model trained without its subject (or room). The pooled test set is every "
-        f"sequence; 95 % percentile bootstrap intervals ({n_boot} resamples of sequences)."
+        "Leave-group-out over all scenario types pooled, in folds of whole groups: each "
+        "sequence is tested once, by a model trained without its subject (or room). The "
+        "pooled test set is every sequence; 95 % percentile bootstrap intervals "
+        f"({n_boot} resamples of sequences). Rooms are the simulator's `room_id` (scene "
+        "family + room variant, e.g. S3-r1). The simulator samples materials and furniture "
+        "shifts per sequence, so a `room_id` is a label and not one fixed geometry, and the "
+        "other variants of the same family share the held-out room's layout. This makes "
+        "leave-room-out a weaker test than a genuinely unseen house."
     )
     for grouping, by_method in groups.items():
         out += ["", f"## {grouping}", ""]

@@ -7,6 +7,10 @@ appear in training and test. Here:
   fold and trains on all the others: each sequence is tested exactly once, by a model that
   never saw its subject (or room). Pooled over the folds, the test set is the whole data
   set (180 sequences for EM-Fall-Home-sim, 18× the paper's 10 per split).
+- :func:`group_k_folds` holds out a share of the groups per fold (k folds, groups dealt
+  out so the folds hold about equal numbers of sequences): every sequence is still tested
+  exactly once by a model that never saw its group, at k trainings instead of one per group
+  (the simulator has 12 subjects and 32 ``room_id`` values).
 - :func:`bootstrap_ci` gives percentile bootstrap confidence intervals of any metric over
   such a pooled test set (resampling sequences with replacement).
 """
@@ -25,6 +29,7 @@ __all__ = [
     "average_precision",
     "bootstrap_ci",
     "classification_metrics",
+    "group_k_folds",
     "leave_group_out",
 ]
 
@@ -81,6 +86,59 @@ def leave_group_out(
         if y[train].all() or not y[train].any():
             continue
         folds.append(GroupFold(name, tuple(train.tolist()), tuple(test.tolist())))
+    return folds
+
+
+def group_k_folds(
+    groups: Sequence[str],
+    labels: Sequence[bool],
+    k: int,
+    *,
+    rng: np.random.Generator,
+) -> list[GroupFold]:
+    """``k`` folds over whole groups: each fold tests the sequences of its groups and trains
+    on every other group's; every sequence is in exactly one fold's test part.
+
+    The groups are shuffled with ``rng``, then dealt, largest first, to the fold with the
+    fewest sequences so far (folds of about equal size). ``k`` larger than the number of
+    groups gives one group per fold. A fold whose training part lacks a class is dropped
+    (its sequences then go untested). ``GroupFold.group`` lists the fold's groups joined by
+    ``+``.
+
+    Raises
+    ------
+    ValueError
+        Fewer than two groups, ``k < 2``, or lengths that differ.
+    """
+    g = np.asarray([str(x) for x in groups])
+    y = np.asarray(labels, dtype=bool)
+    if g.shape[0] != y.shape[0]:
+        raise ValueError(f"group_k_folds got {g.shape[0]} groups for {y.shape[0]} labels")
+    if k < 2:
+        raise ValueError(f"group_k_folds needs k >= 2; got {k}")
+    names = sorted(set(g.tolist()))
+    if len(names) < 2:
+        raise ValueError(f"group_k_folds needs at least 2 groups; got {names}")
+    order = [names[i] for i in rng.permutation(len(names))]
+    sizes = {name: int(np.count_nonzero(g == name)) for name in names}
+    order.sort(key=lambda name: -sizes[name])  # stable: ties keep the shuffled order
+    k = min(k, len(names))
+    members: list[list[str]] = [[] for _ in range(k)]
+    load = [0] * k
+    for name in order:
+        j = int(np.argmin(load))
+        members[j].append(name)
+        load[j] += sizes[name]
+    folds: list[GroupFold] = []
+    for names_j in members:
+        held = np.isin(g, names_j)
+        test = np.flatnonzero(held)
+        train = np.flatnonzero(~held)
+        if y[train].all() or not y[train].any():
+            continue
+        folds.append(
+            GroupFold("+".join(sorted(names_j)), tuple(train.tolist()), tuple(test.tolist()))
+        )
     return folds
 
 
