@@ -6,19 +6,54 @@ import json
 import threading
 from typing import Any
 
-from emfall.decision import SCHEMA_VERSION, DecisionInput, expected_numbers, rule_kind
+from emfall.decision import (
+    DecisionInput,
+    FallInfo,
+    PlanState,
+    TargetState,
+    expected_numbers,
+    rule_kind,
+)
 
 
 def from_prompt(user: str) -> DecisionInput:
-    """The DecisionInput back from the compact user prompt (what a model reads)."""
+    """The DecisionInput back from the compact user prompt (what a model reads); fields the
+    prompt leaves out get neutral values (they decide nothing and no reply number)."""
     d = json.loads(user)
-    d["schema"] = SCHEMA_VERSION
-    d["relative_velocity_mps"] = None
-    if d["target"] is not None:
-        d["target"]["velocity_mps"] = [d["target"]["speed_mps"], 0.0, 0.0]
+    fall = target = plan = None
     if d["fall"] is not None:
-        d["fall"]["event_id"] = "from-prompt"
-    return DecisionInput.from_dict(d)
+        f = d["fall"]
+        fall = FallInfo(
+            event_id="from-prompt",
+            kind=f["kind"],
+            track_id=f["track_id"],
+            t_drop_s=f["t_drop_s"],
+            t_confirmed_s=f["t_drop_s"],
+            position_m=(f["position_m"][0], f["position_m"][1], 0.0),
+            score=1.0,
+        )
+    if d["target"] is not None:
+        t = d["target"]
+        target = TargetState(
+            track_id=t["track_id"],
+            position_m=(t["position_m"][0], t["position_m"][1], 0.0),
+            velocity_mps=(t["speed_mps"], 0.0, 0.0),
+            speed_mps=t["speed_mps"],
+            height_m=None,
+            posture=t["posture"],
+            is_human=t["is_human"],
+            confidence=1.0,
+        )
+    if d["plan"] is not None:
+        p = d["plan"]
+        sub = p["subgoal_xy"]
+        plan = PlanState(
+            cmd_vel=tuple(p["cmd_vel"]),  # type: ignore[arg-type]
+            subgoal_xy=None if sub is None else (sub[0], sub[1]),
+        )
+    return DecisionInput(
+        timestamp_s=0.0, target=target, distance_m=d["distance_m"], plan=plan, fall=fall
+    )
 
 
 def oracle_reply(user: str, moving: float = 0.2, **override: Any) -> str:

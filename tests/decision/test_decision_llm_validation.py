@@ -176,3 +176,27 @@ def test_unreachable_server_is_a_counted_failure() -> None:
     assert (action.kind, action.fallback, action.policy) == ("alert", True, "rule")
     assert policy.stats.failed == 1
     assert "unreachable" in policy.stats.last_error
+
+
+def test_branched_schema_is_the_reply_schema_split_by_decision() -> None:
+    from emfall.decision.reply import BRANCHED_REPLY_SCHEMA
+    from emfall.types import ACTION_KINDS
+
+    branches = BRANCHED_REPLY_SCHEMA["anyOf"]
+    seen: list[str] = []
+    for b in branches:
+        assert b["required"] == REPLY_SCHEMA["required"]
+        assert set(b["properties"]) == set(REPLY_SCHEMA["properties"])
+        seen += b["properties"]["decision"]["enum"]
+    assert sorted(seen) == sorted(ACTION_KINDS)
+    alert, follow, idle = branches
+    assert alert["properties"]["cmd_vel"] == {"type": "null"}
+    assert alert["properties"]["t_drop_s"] == {"type": "number"}
+    assert follow["properties"]["t_drop_s"] == {"type": "null"}
+    assert idle["properties"]["subgoal_xy"] == {"type": "null"}
+    # what validation expects for every decision fits its branch: nulls where it is null
+    for x, b in ((FALL, alert), (MOVE, follow)):
+        reply = json.loads(oracle_reply(user_prompt(x)))
+        for key, spec in b["properties"].items():
+            if spec == {"type": "null"}:
+                assert reply[key] is None, key

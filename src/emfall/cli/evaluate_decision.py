@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -18,10 +19,11 @@ EXAMPLE = """examples:
 
 200 structured instances (100 fall, 100 move) from the simulator's closed loop; per policy
 Decision Accuracy, Similarity (all-MiniLM-L6-v2, offline), Numerical Accuracy, latency and
-fallback rate, beside the paper's Table (Llama 3.1 8B). --backend local (default) is the
-shipped SmolLM2-135M-Instruct GGUF through llama-cpp-python; server URL is any
+fallback rate, beside the paper's Table (Llama 3.1 8B). Every fall instance is a different
+simulated fall (one per scene). --backend local (default) is the shipped
+SmolLM2-135M-Instruct GGUF through llama-cpp-python, loaded once; server URL is any
 OpenAI-compatible endpoint (Ollama, llama.cpp server, vLLM); rule scores the rule policy only.
---quick: 20 + 20 instances.
+--quick: 20 + 20 instances. --out also saves instances.json, which --instances reuses.
 """
 
 
@@ -54,6 +56,20 @@ def add_subcommand(evaluate_parser: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true", help="20 + 20 instances")
     p.add_argument(
         "--per-case", type=int, default=None, help="instances per case (100; --quick: 20)"
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="processes simulating scenes while the policy judges the instances already "
+        "out (1; 0 = in this process, before judging)",
+    )
+    p.add_argument(
+        "--instances",
+        type=Path,
+        default=None,
+        help="judge the instances saved in this file (instances.json of an earlier --out) "
+        "instead of simulating them",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object instead")
     p.add_argument("--seed", type=int, default=0, help="seed of the scenes (0)")
@@ -112,6 +128,28 @@ def markdown_table(results: dict[str, Any], paper: dict[str, dict[str, float]]) 
     return "\n".join(lines)
 
 
+def _loadavg() -> float:
+    import os
+
+    try:
+        return float(os.getloadavg()[0])
+    except OSError:
+        return float("nan")
+
+
+def _load_instances(path: Path) -> list[Any]:
+    from emfall.errors import DatasetError
+    from emfall.eval.decision_capacity import instances_from_json
+
+    try:
+        rows = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise DatasetError(f"--instances {path}: file not found") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise DatasetError(f"--instances {path}: not a JSON instance file ({exc})") from None
+    return instances_from_json(rows, str(path))
+
+
 def run(args: argparse.Namespace) -> int:
     import dataclasses
     import time
@@ -121,8 +159,11 @@ def run(args: argparse.Namespace) -> int:
     from emfall.errors import ConfigError
     from emfall.eval.decision_capacity import (
         PAPER_TABLE,
-        collect_instances,
+        CollectStats,
+        Instance,
         evaluate_policy,
+        instances_to_json,
+        iter_instances,
         minilm_embedder,
     )
 
@@ -145,35 +186,46 @@ def run(args: argparse.Namespace) -> int:
     per_case = args.per_case if args.per_case is not None else (20 if args.quick else 100)
     if not 1 <= per_case <= 1000:
         raise ConfigError(f"argument --per-case must be in [1, 1000]; got {per_case}")
+    if not 0 <= args.workers <= 8:
+        raise ConfigError(f"argument --workers must be in [0, 8]; got {args.workers}")
     started = time.perf_counter()
-    instances, meta = collect_instances(
-        config,
-        per_case=per_case,
-        seed=args.seed,
-        progress=lambda it, n: progress(it, total=n, label="scenes"),
-    )
-    t_collect = time.perf_counter() - started
+    stats = CollectStats()
+    loaded = _load_instances(args.instances) if args.instances is not None else None
     embed = minilm_embedder()
+    if loaded is not None:
+        source: Iterable[Instance] = loaded
+    else:
+        source = iter_instances(config, per_case=per_case, seed=args.seed,
+                                workers=args.workers, stats=stats)  # fmt: skip
+        if kind == "rule" or args.workers == 0:
+            source = list(progress(source, total=2 * per_case, label="scenes"))
+    collected: list[Instance] = []
+
+    def stream() -> Iterator[Instance]:
+        for x in source:
+            collected.append(x)
+            yield x
+
     results: dict[str, Any] = {}
-    rule = evaluate_policy(instances, RulePolicy(decision), embed, tolerance=llm_cfg.tolerance)
-    results["rule"] = rule.as_json()
     llm_json: dict[str, Any] | None = None
     samples: list[dict[str, Any]] = []
+    t_load = 0.0
     if kind != "rule":
         backend = backend_from_config(llm_cfg)
         load = getattr(backend, "load", None)
         t_load = time.perf_counter()
         if load is not None:
-            load()  # not counted in the per-decision latency
+            load()  # once; not counted in the per-decision latency
         t_load = time.perf_counter() - t_load
         policy = LLMPolicy(backend, decision)
         res = evaluate_policy(
-            instances,
+            stream(),
             policy,
             embed,
             tolerance=llm_cfg.tolerance,
             progress=lambda it, n: progress(it, total=n, label="LLM decisions"),
-        )
+            total=2 * per_case if loaded is None else len(loaded),
+        )  # fmt: skip
         llm_json = res.as_json()
         llm_json["backend"] = kind
         llm_json["model"] = (
@@ -181,7 +233,15 @@ def run(args: argparse.Namespace) -> int:
         )
         llm_json["model_load_s"] = t_load
         samples = res.samples
+    else:
+        collected = list(source)
+    instances = sorted(collected, key=lambda x: x.case != "fall")  # fall first, stable
+    t_collect = time.perf_counter() - started
+    rule = evaluate_policy(instances, RulePolicy(decision), embed, tolerance=llm_cfg.tolerance)
+    results["rule"] = rule.as_json()
+    if llm_json is not None:
         results[f"llm ({kind})"] = llm_json
+    meta = stats.as_dict() if args.instances is None else {"from": str(args.instances)}
     head = llm_json if llm_json is not None else results["rule"]
     out: dict[str, Any] = {
         "fall": head.get("fall", {}),
@@ -191,7 +251,17 @@ def run(args: argparse.Namespace) -> int:
         "policy": head["policy"],
         "rule": results["rule"],
         "paper": PAPER_TABLE,
-        "instances": meta | {"per_case": per_case, "collect_s": t_collect},
+        "instances": meta
+        | {
+            "per_case": per_case,
+            "fall": sum(x.case == "fall" for x in instances),
+            "move": sum(x.case == "move" for x in instances),
+            "distinct_fall_scenes": len({x.scene for x in instances if x.case == "fall"}),
+            "workers": args.workers,
+            # collection and LLM decisions overlap when --workers > 0 and an LLM is judged
+            "collect_and_decide_s": t_collect,
+        },
+        "load_average_1min": _loadavg(),
         "elapsed_s": time.perf_counter() - started,
     }
     if llm_json is not None:
@@ -203,6 +273,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "results.json").write_text(json.dumps(out, indent=2) + "\n")
+        (args.out / "instances.json").write_text(json.dumps(instances_to_json(instances)) + "\n")
         (args.out / "report.md").write_text(
             "# Decision capacity (paper Table: LLM-based decision making)\n\n" + table + "\n"
         )
@@ -210,8 +281,13 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(out))
     else:
         print(table)
+        origin = (
+            f"from {args.instances}"
+            if args.instances is not None
+            else f"from {meta['scenes']} simulated scenes (each fall a different one)"
+        )
         print(
-            f"\n{per_case} + {per_case} instances from {meta['scenes']} simulated scenes "
-            f"({t_collect:.0f} s); total {out['elapsed_s']:.0f} s"
+            f"\n{len(instances)} instances {origin}; total {out['elapsed_s']:.0f} s "
+            f"(load average {out['load_average_1min']:.1f})"
         )
     return 0

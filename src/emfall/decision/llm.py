@@ -28,7 +28,13 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from emfall.config import DecisionConfig, LlmConfig
-from emfall.decision.reply import REPLY_SCHEMA, SYSTEM_PROMPT, ReplyError, user_prompt
+from emfall.decision.reply import (
+    BRANCHED_REPLY_SCHEMA,
+    REPLY_SCHEMA,
+    SYSTEM_PROMPT,
+    ReplyError,
+    user_prompt,
+)
 from emfall.decision.reply import validate_reply as _validate
 from emfall.decision.rule import RulePolicy
 from emfall.decision.state import DecisionInput
@@ -104,7 +110,7 @@ class LocalGGUFBackend:
         *,
         n_ctx: int = 2048,
         n_threads: int = 1,
-        max_tokens: int = 160,
+        max_tokens: int = 120,
         temperature: float = 0.0,
         seed: int = 0,
     ) -> None:
@@ -144,10 +150,12 @@ class LocalGGUFBackend:
         """The llama.cpp grammar of ``schema``, with numbers kept short (cached).
 
         llama-cpp-python's JSON-Schema converter allows 16 digits either side of the point
-        and an exponent; a small model then writes ``-1.1578490888888888``. The sensor
-        resolves centimetres, so numbers are cut to 4 integer digits and 3 decimals, no
-        exponent: fewer tokens, fewer garbage digits.
+        and an exponent; a small model then writes ``-1.1578490888888888``. The prompt holds
+        centimetres (``user_prompt`` rounds to 2 decimals), so numbers are cut to 4 integer
+        digits and 2 decimals, no exponent: fewer tokens, fewer garbage digits.
         """
+        if schema == REPLY_SCHEMA:  # the same reply, one branch per decision
+            schema = BRANCHED_REPLY_SCHEMA
         key = json.dumps(schema, sort_keys=True)
         if key not in self._grammars:
             from llama_cpp.llama_grammar import LlamaGrammar, json_schema_to_gbnf
@@ -156,7 +164,7 @@ class LocalGGUFBackend:
             for line in json_schema_to_gbnf(json.dumps(schema)).splitlines():
                 name = line.split("::=", 1)[0].strip()
                 if name == "decimal-part":
-                    line = "decimal-part ::= [0-9] ([0-9] ([0-9])?)?"
+                    line = "decimal-part ::= [0-9] ([0-9])?"
                 elif name == "integral-part":
                     line = "integral-part ::= [0-9] | [1-9] ([0-9] ([0-9] ([0-9])?)?)?"
                 elif name == "number":
@@ -213,7 +221,7 @@ class OpenAIServerBackend:
         *,
         model: str = "",
         api_key: str | None = None,
-        max_tokens: int = 160,
+        max_tokens: int = 120,
         temperature: float = 0.0,
     ) -> None:
         self.base_url = base_url.rstrip("/")

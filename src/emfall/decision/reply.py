@@ -26,6 +26,7 @@ from emfall.errors import EmfallError
 from emfall.types import ACTION_KINDS, ActionKind
 
 __all__ = [
+    "BRANCHED_REPLY_SCHEMA",
     "REPLY_SCHEMA",
     "SYSTEM_PROMPT",
     "LlmReply",
@@ -82,28 +83,57 @@ REPLY_SCHEMA: dict[str, Any] = {
     },
 }
 
-#: The zero-shot prompt template (paper §III-D: an LLM conditioned on a predefined template).
-SYSTEM_PROMPT = """\
-You are the decision module of a home robot that watches over an elderly person with a \
-privacy-preserving mmWave radar. You receive the robot's structured perception state as JSON \
-and answer with one JSON object.
 
-Decide:
-- "alert" if "fall" is not null and fall.kind is "fall": the person has fallen.
-- "escalate" if "fall" is not null and fall.kind is "long_lie": the person is still down.
-- "follow" if "fall" is null and the target is human and target.speed_mps > {moving:.2f}: the \
-person moves and the robot follows with the planner command.
+def _branch(
+    decisions: list[str], null: tuple[str, ...], required: tuple[str, ...]
+) -> dict[str, Any]:
+    props: dict[str, Any] = dict(REPLY_SCHEMA["properties"])
+    props["decision"] = {"type": "string", "enum": decisions}
+    for key in null:
+        props[key] = {"type": "null"}
+    for key in required:  # not null in this branch
+        spec = props[key]
+        if "anyOf" in spec:
+            props[key] = next(a for a in spec["anyOf"] if a.get("type") != "null")
+        elif isinstance(spec.get("type"), list):
+            props[key] = {"type": next(t for t in spec["type"] if t != "null")}
+    return {**REPLY_SCHEMA, "properties": props}
+
+
+#: The same reply, one branch per decision (``anyOf``): what the input makes null for that
+#: decision is null in its branch (an alert carries no planner command, a follow no drop
+#: time). Every reply it allows is valid under :data:`REPLY_SCHEMA` (all keys present); the
+#: local backend's grammar uses it, so a small model cannot mix the decisions' fields. The
+#: servers get :data:`REPLY_SCHEMA` (OpenAI's strict mode wants an object at the root).
+BRANCHED_REPLY_SCHEMA: dict[str, Any] = {
+    "anyOf": [
+        _branch(["alert", "escalate"], ("cmd_vel", "subgoal_xy"),
+                ("track_id", "position_m", "t_drop_s")),
+        _branch(["follow"], ("t_drop_s",), ("track_id", "position_m")),
+        _branch(["idle"], ("t_drop_s", "cmd_vel", "subgoal_xy"), ()),
+    ]
+}  # fmt: skip
+
+
+#: The zero-shot prompt template (paper §III-D: an LLM conditioned on a predefined template).
+#: Kept short: it is evaluated once per model load (llama.cpp reuses the cached prefix of the
+#: prompt on every later call), but every token of it is attended to on every reply token.
+SYSTEM_PROMPT = """\
+You are the decision module of a home robot watching an elderly person with a mmWave radar. \
+The input is the robot's state as JSON. Answer with one JSON object.
+
+decision:
+- "alert" if fall.kind is "fall" (the person has fallen);
+- "escalate" if fall.kind is "long_lie" (still down);
+- "follow" if fall is null, target.is_human is true and target.speed_mps > {moving:.2f};
 - "idle" otherwise.
 
-Copy the numbers exactly from the input:
-- track_id: fall.track_id for alert/escalate, else target.track_id (null if none).
-- position_m: [x, y] of fall.position_m for alert/escalate, else of target.position_m.
-- distance_m: the input's distance_m (null if null).
-- t_drop_s: fall.t_drop_s for alert/escalate, else null.
-- cmd_vel: plan.cmd_vel when deciding follow and plan is not null, else null.
-- subgoal_xy: plan.subgoal_xy when deciding follow and plan is not null, else null.
-- message: one or two short sentences for the caregiver (alert/escalate) or the robot log \
-(follow/idle) that state the decision and the position with two decimals."""
+Copy numbers exactly from the input:
+- alert/escalate: track_id, position_m, t_drop_s from fall; cmd_vel and subgoal_xy null.
+- follow/idle: track_id and position_m from target (null if none); t_drop_s null; for \
+follow cmd_vel and subgoal_xy from plan (null if no plan), for idle null.
+- distance_m: the input's distance_m.
+- message: one short sentence stating the decision and the position."""
 
 
 def _round2(value: Any) -> Any:
@@ -117,28 +147,38 @@ def _round2(value: Any) -> Any:
 
 
 def user_prompt(inp: DecisionInput) -> str:
-    """The user turn: the input's JSON form, compacted for a small model's context.
+    """The user turn: the input's JSON form, cut to what the decision and the reply's numbers
+    need (fewer prompt tokens is most of a small local model's latency).
 
-    Numbers are rounded to 2 decimals (cm, cm/s: inside the validation tolerance); the
-    ``schema`` tag, the fall's stage evidence, the event id, the velocity vector (its speed
-    stays) and the relative velocity vector (the closing speed stays) are left out; the fall
-    comes first.
+    Numbers are rounded to 2 decimals (cm, cm/s: inside the validation tolerance); positions
+    are planar ``[x, y]`` (what the reply repeats); kept: the fall's kind, track id, drop time
+    and position; the target's track id, position, speed, posture and ``is_human``; the
+    distance; the planner's command and subgoal. Left out: the ``schema`` tag, times other
+    than the drop, scores, confidences, heights, velocity vectors, the closing speed and the
+    planner's mode and leader (the full form is in the logs, ``DecisionInput.to_dict``).
     """
     d = inp.to_dict()
     fall = d["fall"]
     if fall is not None:
-        fall = {k: v for k, v in fall.items() if k not in ("evidence", "event_id")}
+        fall = {
+            "kind": fall["kind"],
+            "track_id": fall["track_id"],
+            "t_drop_s": fall["t_drop_s"],
+            "position_m": fall["position_m"][:2],
+        }
     target = d["target"]
     if target is not None:
-        target = {k: v for k, v in target.items() if k != "velocity_mps"}
-    compact = {
-        "timestamp_s": d["timestamp_s"],
-        "fall": fall,
-        "target": target,
-        "distance_m": d["distance_m"],
-        "closing_speed_mps": d["closing_speed_mps"],
-        "plan": d["plan"],
-    }
+        target = {
+            "track_id": target["track_id"],
+            "position_m": target["position_m"][:2],
+            "speed_mps": target["speed_mps"],
+            "posture": target["posture"],
+            "is_human": target["is_human"],
+        }
+    plan = d["plan"]
+    if plan is not None:
+        plan = {"cmd_vel": plan["cmd_vel"], "subgoal_xy": plan["subgoal_xy"]}
+    compact = {"fall": fall, "target": target, "distance_m": d["distance_m"], "plan": plan}
     return json.dumps(_round2(compact), separators=(",", ":"))
 
 

@@ -2,13 +2,19 @@
 
 200 structured instances (100 fall, 100 move) come from the simulator's closed loop: a mobile
 robot follows a person through a room with the real perception, fall inference, planner and
-decision stage (``TrackFollowingHook``); the person walks, then falls and lies. Per scene:
+decision stage (``TrackFollowingHook``); the person stands, walks one leg, then falls
+(forward, backward, sideways or collapsing) and lies. Per scene (each its own subject, room
+materials and path):
 
-- *fall* instances: the ``DecisionInput`` of the frame whose ``FallEvent`` was raised, and of
-  the following frames with that event attached (the fallen person as perception tracks them
-  frame by frame: position, height and distance vary); ``fall_frames`` per event;
-- *move* instances: frames where the simulator's truth says the person walks and the decision
-  stage watched a target, sampled at random.
+- one *fall* instance: the ``DecisionInput`` of the frame whose ``FallEvent`` was raised, so
+  the 100 fall instances are 100 different falls (a scene whose fall the detector misses
+  gives none, and another scene is simulated);
+- one *move* instance: a frame where the simulator's truth says the person walks and the
+  decision stage watched them.
+
+Scenes can be simulated in worker processes while the policy judges the instances already
+out (:func:`iter_instances`); a collection can be saved and reused
+(:func:`instances_to_json`).
 
 Metrics per policy, per case:
 
@@ -31,7 +37,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -51,12 +57,18 @@ from emfall.decision.reply import LlmReply
 __all__ = [
     "PAPER_TABLE",
     "CapacityResult",
+    "CollectStats",
     "Instance",
+    "SceneInstances",
     "collect_instances",
     "evaluate_policy",
+    "instances_from_json",
+    "instances_to_json",
+    "iter_instances",
     "minilm_embedder",
     "minilm_path",
     "reference_answer",
+    "scene_instances",
 ]
 
 Case = Literal["fall", "move"]
@@ -110,8 +122,10 @@ def reference_answer(inst: Instance) -> str:
 
 
 def _scene(config: EmfallConfig, seed: int) -> tuple[Any, Any]:
-    """A person walking two or three legs through a room, then falling and lying; a mobile
-    robot following with the real stack (``TrackFollowingHook``)."""
+    """A person standing, walking one leg through a room, then falling and lying; a mobile
+    robot following with the real stack (``TrackFollowingHook``). As short as a detected
+    fall allows: the track must be human for ``min_human_s`` before the drop, and the event
+    comes ``verification_s`` after it (about 2.2 s after the impact)."""
     import dataclasses
 
     from emfall.closed_loop import TrackFollowingHook
@@ -132,12 +146,14 @@ def _scene(config: EmfallConfig, seed: int) -> tuple[Any, Any]:
 
     subject = sample_subject(np.random.default_rng(seed), f"dc{seed}")
     start = point()
+    end = point()
+    while np.hypot(*(end - start)) < 1.5:  # a leg long enough to be walking, not turning
+        end = point()
     script = Script(start, float(rng.uniform(-np.pi, np.pi)), subject=subject, seed=seed)
     script.stand(1.0)
-    for _ in range(2):
-        script.walk_to(point())
-    kind = ("forward", "backward")[seed % 2]
-    script.fall(kind).lie(6.0, still=True)  # type: ignore[arg-type]
+    script.walk_to(end)
+    kind = ("forward", "backward", "sideways", "collapse")[seed % 4]
+    script.fall(kind).lie(3.5, still=True)  # type: ignore[arg-type]
     person = Person(0, subject, script)
     platform = Platform(
         config.radar.mount, x_m=rx, y_m=ry, yaw_rad=ryaw, rng=np.random.default_rng([seed, 3])
@@ -156,88 +172,213 @@ def _scene(config: EmfallConfig, seed: int) -> tuple[Any, Any]:
     return dataclasses.replace(scene, controller=hook), hook
 
 
-def collect_instances(
-    config: EmfallConfig,
-    *,
-    per_case: int = 100,
-    fall_frames: int = 20,
-    seed: int = 0,
-    max_scenes: int | None = None,
-    progress: ProgressFn | None = None,
-) -> tuple[list[Instance], dict[str, Any]]:
-    """Simulate scenes until ``per_case`` fall and move instances are collected.
+@dataclass(frozen=True, slots=True)
+class SceneInstances:
+    """What one simulated scene gave: its fall instance (the decision input of the frame
+    whose ``FallEvent`` was raised; None when the detector missed the fall), its walking
+    instances (time order) and its frame count."""
 
-    Returns the instances (fall first) and what it took (scenes, falls detected, frames).
-    """
+    scene: int
+    fall: DecisionInput | None
+    moves: tuple[DecisionInput, ...]
+    frames: int
+
+
+def scene_instances(config: EmfallConfig, seed: int, scene: int) -> SceneInstances:
+    """Simulate scene ``scene`` (seeded ``seed``) through the closed loop and take its
+    instances (module docstring)."""
     from emfall.sim.scenes.scene import SceneSimulator
 
-    falls: list[Instance] = []
-    moves: list[Instance] = []
-    scenes = missed = frames = 0
-    need_scenes = math.ceil(per_case / fall_frames)
-    limit = max_scenes if max_scenes is not None else 4 * need_scenes + 4
-    rng = np.random.default_rng([seed, 99])
-    todo: Iterable[int] = range(limit)
-    if progress is not None:
-        todo = progress(todo, need_scenes)
-    for k in todo:
-        if len(falls) >= per_case and len(moves) >= per_case:
-            break
-        scene, hook = _scene(config, seed * 1000 + k)
-        scenes += 1
-        stage = hook.pipeline.decision
-        if stage is None:
-            raise ValueError("the decision-capacity experiment needs [decision] enabled = true")
-        fall_inputs: list[DecisionInput] = []
-        event: Any = None
-        scene_moves: list[DecisionInput] = []
-        sim = SceneSimulator(scene, seed=seed * 1000 + k)
-        previous: Any = None
-        for sim_frame in sim:
-            frames += 1
-            if previous is not None:  # the hook has now run on the previous frame
-                _take(previous, stage.last_inputs, fall_inputs, scene_moves, fall_frames, event)
-                if event is None and fall_inputs:
-                    event = fall_inputs[0].fall
-            previous = sim_frame
-        if previous is not None:
-            _take(previous, stage.last_inputs, fall_inputs, scene_moves, fall_frames, event)
-        if not fall_inputs:
-            missed += 1
-        falls.extend(Instance("fall", x, k) for x in fall_inputs[:fall_frames])
-        if scene_moves:
-            pick = rng.choice(len(scene_moves), size=min(len(scene_moves), 15), replace=False)
-            moves.extend(Instance("move", scene_moves[i], k) for i in sorted(pick))
-    meta = {"scenes": scenes, "scenes_without_fall_event": missed, "frames": frames}
-    return falls[:per_case] + moves[:per_case], meta
+    sim_scene, hook = _scene(config, seed)
+    stage = hook.pipeline.decision
+    if stage is None:
+        raise ValueError("the decision-capacity experiment needs [decision] enabled = true")
+    fall: DecisionInput | None = None
+    moves: list[DecisionInput] = []
+    frames = 0
+    previous: Any = None
+    for sim_frame in SceneSimulator(sim_scene, seed=seed):
+        frames += 1
+        if previous is not None:  # the hook has now run on the previous frame
+            fall = _take(previous, stage.last_inputs, moves, fall)
+        previous = sim_frame
+    if previous is not None:
+        fall = _take(previous, stage.last_inputs, moves, fall)
+    return SceneInstances(scene, fall, tuple(moves), frames)
+
+
+def _scene_job(job: tuple[EmfallConfig, int, int]) -> SceneInstances:
+    return scene_instances(*job)
 
 
 def _take(
     sim_frame: Any,
     inputs: Sequence[DecisionInput],
-    fall_inputs: list[DecisionInput],
     moves: list[DecisionInput],
-    fall_frames: int,
-    event: Any,
-) -> None:
-    import dataclasses
-
+    fall: DecisionInput | None,
+) -> DecisionInput | None:
+    """Record a frame's decision inputs; returns the scene's fall input (the first)."""
     person = next(o for o in sim_frame.truth.objects if o.kind == "person")
     for x in inputs:
         if x.fall is not None and x.fall.kind == "fall":
-            if not fall_inputs:
-                fall_inputs.append(x)
-        elif event is not None and len(fall_inputs) < fall_frames and x.target is not None:
-            # the same event, the fallen person as perceived in a later frame
-            fall_inputs.append(dataclasses.replace(x, fall=event))
+            if fall is None:
+                fall = x
         elif (
-            event is None
+            fall is None
             and x.fall is None
             and x.target is not None
             and person.activity == "walk"
             and math.dist(x.target.position_m[:2], person.centre[:2]) < 1.0
         ):
             moves.append(x)
+    return fall
+
+
+@dataclass(slots=True)
+class CollectStats:
+    """What collecting took (filled while :func:`iter_instances` runs)."""
+
+    scenes: int = 0
+    scenes_without_fall_event: int = 0
+    frames: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return {
+            "scenes": self.scenes,
+            "scenes_without_fall_event": self.scenes_without_fall_event,
+            "frames": self.frames,
+        }
+
+
+def _scene_results(
+    config: EmfallConfig, seed: int, limit: int, workers: int
+) -> Iterator[SceneInstances]:
+    """Scenes ``0, 1, …, limit-1`` in order; ``workers`` > 0 simulates them in that many
+    processes ahead of the consumer (same results, same order)."""
+    jobs = ((config, seed * 1000 + k, k) for k in range(limit))
+    if workers <= 0:
+        for job in jobs:
+            yield _scene_job(job)
+        return
+    import multiprocessing
+    from collections import deque
+    from concurrent.futures import ProcessPoolExecutor
+
+    # fork where there is one: "spawn" re-runs the main script, which a console-script
+    # wrapper without a __main__ guard cannot survive; the workers only simulate and perceive
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        pending: deque[Any] = deque()
+        try:
+            for job in jobs:
+                pending.append(pool.submit(_scene_job, job))
+                if len(pending) >= 2 * workers:
+                    yield pending.popleft().result()
+            while pending:
+                yield pending.popleft().result()
+        finally:
+            for fut in pending:
+                fut.cancel()
+
+
+def iter_instances(
+    config: EmfallConfig,
+    *,
+    per_case: int = 100,
+    seed: int = 0,
+    workers: int = 0,
+    max_scenes: int | None = None,
+    stats: CollectStats | None = None,
+) -> Iterator[Instance]:
+    """Simulate scenes until ``per_case`` fall and ``per_case`` move instances are out,
+    yielding each as soon as its scene is done (so a slow policy can judge them while later
+    scenes are simulated).
+
+    Every fall instance is a different fall: the decision input of the frame whose
+    ``FallEvent`` was raised, one per scene (a scene whose fall the detector misses gives
+    none and another scene is simulated). Move instances: walking frames (the simulator's
+    truth) where the decision stage watched the walking person, ``ceil(per_case / scenes
+    needed)`` per scene spread over its walk. Deterministic for a seed whatever ``workers``.
+    """
+    stats = stats if stats is not None else CollectStats()
+    limit = max_scenes if max_scenes is not None else 2 * per_case + 10
+    moves_per_scene = 1
+    rng = np.random.default_rng([seed, 99])
+    n_fall = n_move = 0
+    results = _scene_results(config, seed, limit, workers)
+    try:
+        for res in results:
+            stats.scenes += 1
+            stats.frames += res.frames
+            if res.fall is None:
+                stats.scenes_without_fall_event += 1
+            elif n_fall < per_case:
+                n_fall += 1
+                yield Instance("fall", res.fall, res.scene)
+            if res.moves and n_move < per_case:
+                # evenly spaced over the walk, starting at a random offset
+                step = len(res.moves) / moves_per_scene
+                first = rng.uniform(0.0, step)
+                for j in range(min(moves_per_scene, per_case - n_move)):
+                    n_move += 1
+                    yield Instance("move", res.moves[int(first + j * step)], res.scene)
+            if n_fall >= per_case and n_move >= per_case:
+                break
+    finally:
+        close = getattr(results, "close", None)
+        if close is not None:
+            close()
+
+
+def collect_instances(
+    config: EmfallConfig,
+    *,
+    per_case: int = 100,
+    seed: int = 0,
+    workers: int = 0,
+    max_scenes: int | None = None,
+    progress: ProgressFn | None = None,
+) -> tuple[list[Instance], dict[str, Any]]:
+    """All of :func:`iter_instances` at once: the instances (fall first) and what it took
+    (scenes, scenes whose fall was missed, frames)."""
+    stats = CollectStats()
+    it: Iterable[Instance] = iter_instances(
+        config, per_case=per_case, seed=seed, workers=workers, max_scenes=max_scenes,
+        stats=stats,
+    )  # fmt: skip
+    if progress is not None:
+        it = progress(it, 2 * per_case)
+    got = list(it)
+    falls = [x for x in got if x.case == "fall"]
+    moves = [x for x in got if x.case == "move"]
+    return falls + moves, stats.as_dict()
+
+
+def instances_to_json(instances: Sequence[Instance]) -> list[dict[str, Any]]:
+    """The instances in their JSON form (``DecisionInput.to_dict``), to reuse a collection."""
+    return [{"case": x.case, "scene": x.scene, "input": x.inp.to_dict()} for x in instances]
+
+
+def instances_from_json(rows: Any, where: str) -> list[Instance]:
+    """The inverse of :func:`instances_to_json`; ``DatasetError`` naming ``where`` and the row
+    on a bad entry."""
+    from emfall.decision import SchemaError
+    from emfall.errors import DatasetError
+
+    if not isinstance(rows, list):
+        raise DatasetError(f"{where}: expected a JSON list of instances")
+    out: list[Instance] = []
+    for i, row in enumerate(rows):
+        if not isinstance(row, dict) or row.get("case") not in ("fall", "move"):
+            raise DatasetError(f"{where}: instance {i} needs 'case' = 'fall' or 'move'")
+        try:
+            inp = DecisionInput.from_dict(row.get("input"))
+        except SchemaError as exc:
+            raise DatasetError(f"{where}: instance {i}: {exc}") from None
+        scene = row.get("scene", i)
+        out.append(Instance(row["case"], inp, int(scene) if isinstance(scene, int) else i))
+    return out
 
 
 # --------------------------------------------------------------------------- evaluation
@@ -291,16 +432,19 @@ def _rule_reply(inst: Instance, rule: RulePolicy) -> tuple[LlmReply, float]:
 
 
 def evaluate_policy(
-    instances: Sequence[Instance],
+    instances: Iterable[Instance],
     policy: RulePolicy | LLMPolicy,
     embed: Callable[[list[str]], np.ndarray],
     *,
     tolerance: float = 0.05,
     progress: ProgressFn | None = None,
+    total: int | None = None,
 ) -> CapacityResult:
     """Run ``policy`` on every instance and score it (module docstring).
 
-    ``embed`` maps texts to L2-normalised embeddings ``(N, D)``.
+    ``instances`` may be a stream (:func:`iter_instances`): each is judged as it comes.
+    ``embed`` maps texts to L2-normalised embeddings ``(N, D)``. ``total``: the number of
+    instances for ``progress`` when ``instances`` has no length.
     """
     config = policy.config
     moving = config.moving_speed_mps
@@ -310,7 +454,8 @@ def evaluate_policy(
     rows: list[tuple[Case, bool, bool]] = []
     items: Iterable[Instance] = instances
     if progress is not None:
-        items = progress(items, len(instances))
+        n = total if total is not None else len(instances)  # type: ignore[arg-type]
+        items = progress(items, n)
     for inst in items:
         out.calls += 1
         reply: LlmReply | None
