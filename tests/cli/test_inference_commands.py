@@ -97,7 +97,8 @@ def test_train_twice_identical_then_detect_and_evaluate(
 
     rep = tmp_path / "rep"
     argv = ["evaluate", "--dataset", str(tiny_dataset), "--out", str(rep), "--quick"]
-    assert run_cli([*argv, "--tracks", "oracle"]) == 0
+    # with 24 s of free-running life (one segment) for the false-alarms-per-hour section
+    assert run_cli([*argv, "--tracks", "oracle", "--day-minutes", "0.4"]) == 0
     md = (rep / "report.md").read_text()
     assert "| Normal Lighting | EM-Fall (paper, real data) | 100.0%" in md
     assert "emfall (ours, simulated)" in md
@@ -114,7 +115,11 @@ def test_train_twice_identical_then_detect_and_evaluate(
     for title in ("Training time per method", "Hard negatives", "Leave-subject-out",
                   "Leave-room-out (room_id)"):  # fmt: skip
         assert title in md
-    for png in ("roc_pr.png", "latency_hist.png", "confusion.png"):
+    assert "# Free-running days: false alarms per hour and missed falls" in md
+    free = data["comparison"]["free_running"]
+    assert free["minutes"] == pytest.approx(0.4, abs=0.01)
+    assert set(free["methods"]) >= {"emfall", "emfall_shipped", "lt_fall"}
+    for png in ("roc_pr.png", "latency_hist.png", "confusion.png", "free_running.png"):
         assert (rep / png).stat().st_size > 1000
     ours = [[o["seq_id"] for o in s["outcomes"]] for s in data["splits"]]
     for method, splits in data["comparison"]["splits"].items():

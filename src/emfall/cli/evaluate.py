@@ -60,6 +60,14 @@ def register(sub: Any) -> argparse.ArgumentParser:
         "0 = none)",
     )
     p.add_argument(
+        "--day-minutes",
+        type=float,
+        default=0.0,
+        help="also simulate this many minutes of free-running life (pet, following robot, "
+        "a few falls) and report false alarms per hour and missed falls for every method "
+        "(0 = off, the default: about 25 s of CPU per simulated minute; --quick caps at 1)",
+    )
+    p.add_argument(
         "--tracks",
         choices=("pipeline", "oracle"),
         default="pipeline",
@@ -230,6 +238,7 @@ def _comparison(
                 n_folds=group_folds, params=params,
                 progress=lambda it, n: progress(it, total=n, label="folds"),
             )  # fmt: skip
+    days = _free_running(args, config, datas, methods, params, quick)
     elapsed = time.perf_counter() - start
     try:
         figures = write_figures(args.out, by_method)
@@ -243,11 +252,29 @@ def _comparison(
             f"\nComparison, ablations ({ablation_splits} splits per type and setting) and "
             f"group folds ({group_folds} per grouping) took {elapsed:.0f} s.\n"
         )
+        if days is not None:
+            from emfall.eval.free_running import (
+                free_running_markdown,
+                write_free_running_figure,
+            )
+
+            md += free_running_markdown(days[0], days[1], days[2])
+            figures.append(write_free_running_figure(days[0], args.out / "free_running.png"))
         report = args.out / "report.md"
         report.write_text(report.read_text(encoding="utf-8") + md, encoding="utf-8")
         js = args.out / "results.json"
         payload = json.loads(js.read_text(encoding="utf-8"))
         payload["comparison"] = comparison_json(by_method, fit_times, ablations, groups)
+        if days is not None:
+            payload["comparison"]["free_running"] = {
+                "minutes": sum(s.duration_s for s in days[1]) / 60.0,
+                "segments": [
+                    {"family": s.family, "seed": s.seed, "falls_s": list(s.falls_s)}
+                    for s in days[1]
+                ],
+                "methods": {m: r.as_json() for m, r in days[0].items()},
+                "simulate_s": days[2],
+            }
         payload["header"]["comparison_s"] = round(elapsed, 1)
         js.write_text(json.dumps(_finite(payload), indent=1), encoding="utf-8")
     except OSError as exc:
@@ -260,6 +287,62 @@ def _comparison(
             mcc = np.nanmean([r.test["mcc"] for r in base[best] if r.scenario_type == stype])
             print(f"{stype:15s} best baseline {best} MCC {100 * mcc:5.1f}%")
     return figures
+
+
+def _free_running(
+    args: argparse.Namespace,
+    config: Any,
+    datas: list[Any],
+    methods: list[str],
+    params: dict[str, Any],
+    quick: bool,
+) -> tuple[dict[str, Any], list[Any], float] | None:
+    """Free-running days (``emfall.eval.free_running``): every method trained on the whole
+    dataset, then run over the same simulated minutes. None when ``--day-minutes`` is 0."""
+    import dataclasses
+    import time
+
+    from emfall.errors import ConfigError
+
+    minutes = float(args.day_minutes)
+    if minutes < 0 or minutes > 24 * 60:
+        raise ConfigError(f"argument --day-minutes must be in [0, 1440]; got {minutes}")
+    if minutes == 0:
+        return None
+    if quick:
+        minutes = min(minutes, 1.0)
+    from emfall.baselines import make_baseline
+    from emfall.eval.comparison import person_sequences
+    from emfall.eval.free_running import run_free_days, simulate_day
+    from emfall.eval.training import train_models
+    from emfall.inference.detector import FallDetector
+
+    # the 100-ms frames of TI's 3D People Tracking configuration (in the dataset's mix):
+    # half the simulation cost of 55-ms frames; every window of the methods is in seconds
+    day_cfg = dataclasses.replace(
+        config, radar=dataclasses.replace(config.radar, frame_period_s=0.1)
+    )
+    t0 = time.perf_counter()
+    segments = simulate_day(
+        day_cfg, minutes=minutes, segment_s=min(120.0, minutes * 60.0), seed=args.seed,
+        progress=lambda it, n: progress(it, total=n, label="free-running segments"),
+    )  # fmt: skip
+    simulate_s = time.perf_counter() - t0
+    labels = [bool(d.info.is_fall) for d in datas]
+    persons = person_sequences(datas)
+    fitted = {
+        m: make_baseline(m, **params.get(m, {})).fit(persons, labels, seed=args.seed)
+        for m in methods
+    }
+    ours = train_models(datas, config.inference, modes=("points",))
+    extra = {"emfall_shipped": FallDetector.from_config(config.inference)}
+    results = run_free_days(segments, config.inference, ours, fitted, extra_detectors=extra)
+    for m, r in results.items():
+        print(
+            f"free-running {m:14s} {r.false_alarms} false alarms in {r.hours:.2f} h, "
+            f"{r.missed}/{r.falls} falls missed"
+        )
+    return results, segments, simulate_s
 
 
 def _finite(value: Any) -> Any:
