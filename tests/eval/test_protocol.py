@@ -56,3 +56,44 @@ def test_summary_counts_errors_by_activity() -> None:
     assert s["missed_by_activity"] == {"forward": 1}
     assert s["false_alarms_by_activity"] == {"squat": 1}
     assert s["tpr"]["mean"] == 0.0
+
+
+def test_ablations_reuse_the_main_splits_and_train_only_for_model_settings(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from types import SimpleNamespace
+
+    import emfall.eval.protocol as protocol
+    from emfall.config import InferenceConfig
+    from emfall.eval.comparison import ABLATIONS, run_ablations
+
+    trained: list[tuple[str, ...]] = []
+
+    def fake_train(train, config, *, val=(), modes=("points",), progress=None):  # type: ignore[no-untyped-def]
+        trained.append((repr(config.mlp), repr(config.features)))
+        return {"points": object()}
+
+    def fake_detect(data, detector):  # type: ignore[no-untyped-def]
+        return _o(data.info.is_fall, data.info.is_fall, 0.9 if data.info.is_fall else 0.1)
+
+    monkeypatch.setattr(protocol, "train_models", fake_train)
+    monkeypatch.setattr(protocol, "detect_sequence", fake_detect)
+    seqs = [SimpleNamespace(info=SimpleNamespace(is_fall=i % 2 == 0)) for i in range(12)]
+    by_type = {"normal": seqs, "occlusion": seqs}
+    config = InferenceConfig()
+    cache: dict[object, object] = {}
+    main = protocol.run_protocol(by_type, config, n_splits=4, seed=3, model_cache=cache)  # type: ignore[arg-type]
+    assert len(trained) == 2 * 4
+    out = run_ablations(
+        by_type, config, n_splits=2, seed=3, run=protocol.run_protocol,  # type: ignore[arg-type]
+        main=main, main_splits=4, model_cache=cache,
+    )  # fmt: skip
+    # the default setting's rows are the main run's first two splits per type
+    default = out["temporal analysis"]["complete temporal analysis"]
+    assert default == [r for r in main if r.split < 2]
+    # the rule-only rows drew the same splits (same test sequences as main) and reused the
+    # models; only the 2- and 4-layer and the 0.5- and 1.5-s rows trained: 4 × 2 types × 2
+    assert len(trained) == 2 * 4 + 4 * 2 * 2
+    for setting in ABLATIONS["temporal analysis"]:
+        rows = out["temporal analysis"][setting]
+        assert [r.outcomes for r in rows] == [r.outcomes for r in default]

@@ -86,6 +86,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     import dataclasses
+    import time
 
     from emfall.cli._common import load_cli_config
     from emfall.config import config_to_toml
@@ -112,6 +113,7 @@ def run(args: argparse.Namespace) -> int:
             config,
             inference=dataclasses.replace(inf, mlp=dataclasses.replace(inf.mlp, epochs=3)),
         )
+    t_perc = time.perf_counter()
     datas = load_sequence_tracks(
         args.dataset,
         config,
@@ -121,16 +123,21 @@ def run(args: argparse.Namespace) -> int:
     from emfall.eval.comparison import with_tracked_subject
 
     datas = with_tracked_subject(datas)
+    t_perc = time.perf_counter() - t_perc
     by_type: dict[str, list[Any]] = {}
     for d in datas:
         by_type.setdefault(d.info.scenario_type, []).append(d)
+    model_cache: dict[Any, Any] = {}  # trained models, reused by the ablations
+    t_main = time.perf_counter()
     results = run_protocol(
         by_type,
         config.inference,
         n_splits=splits,
         seed=args.seed,
         progress=lambda it, n: progress(it, total=n, label="splits"),
+        model_cache=model_cache,
     )
+    t_main = time.perf_counter() - t_main
     summary = summarise(results)
     from emfall.eval.protocol import split_sizes
 
@@ -156,7 +163,8 @@ def run(args: argparse.Namespace) -> int:
             f"FPR {100 * entry['fpr']['mean']:5.1f}%  F1 {100 * entry['f1']['mean']:5.1f}%  "
             f"latency p50 {entry['latency_s']['p50']:.2f} s"
         )
-    paths += _comparison(args, config, by_type, datas, results, splits)
+    stages = {"perception (once per sequence)": t_perc, "EM-Fall protocol (train + detect)": t_main}
+    paths += _comparison(args, config, by_type, datas, results, splits, model_cache, stages)
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0
 
@@ -186,6 +194,8 @@ def _comparison(
     datas: list[Any],
     results: list[Any],
     splits: int,
+    model_cache: dict[Any, Any],
+    stages: dict[str, float],
 ) -> list[Path]:
     """The baselines on the same splits, the ablations, unseen subjects and rooms, the
     figures: appended to report.md and results.json (``emfall.eval.comparison``)."""
@@ -209,21 +219,28 @@ def _comparison(
     quick = bool(args.quick)
     params = {m: {"epochs": 5} for m in methods} if quick else {}
     ablation_splits = min(args.ablation_splits, 1) if quick else args.ablation_splits
+    ablation_splits = min(ablation_splits, splits)  # the main protocol's first splits
     if args.group_folds == 1:
         raise ConfigError("argument --group-folds must be 0 or >= 2; got 1")
     group_folds = min(args.group_folds, 2) if quick else args.group_folds
     start = time.perf_counter()
+    stage_s: dict[str, float] = dict(stages)
     base, fit_times = run_baselines(
         by_type, methods, n_splits=splits, seed=args.seed, params=params,
         progress=lambda it, n: progress(it, total=n, label="baselines"),
     )  # fmt: skip
     by_method = {EMFALL: results, **base}
+    stage_s["baselines"] = time.perf_counter() - start
+    t_stage = time.perf_counter()
     ablations = None
     if ablation_splits:
         ablations = run_ablations(
             by_type, config.inference, n_splits=ablation_splits, seed=args.seed,
             run=run_protocol, progress=lambda it, n: progress(it, total=n, label="ablations"),
+            main=results, main_splits=splits, model_cache=model_cache,
         )  # fmt: skip
+    stage_s["ablations"] = time.perf_counter() - t_stage
+    t_stage = time.perf_counter()
     groups = {}
     if group_folds:
         groupings: list[tuple[str, Callable[[Any], str]]] = [
@@ -238,7 +255,11 @@ def _comparison(
                 n_folds=group_folds, params=params,
                 progress=lambda it, n: progress(it, total=n, label="folds"),
             )  # fmt: skip
+    stage_s["group folds"] = time.perf_counter() - t_stage
+    t_stage = time.perf_counter()
     days = _free_running(args, config, datas, methods, params, quick)
+    if days is not None:
+        stage_s["free-running days"] = time.perf_counter() - t_stage
     elapsed = time.perf_counter() - start
     try:
         figures = write_figures(args.out, by_method)
@@ -249,8 +270,10 @@ def _comparison(
             figures, rng=np.random.default_rng(args.seed), n_boot=200 if quick else 1000,
         )  # fmt: skip
         md += (
-            f"\nComparison, ablations ({ablation_splits} splits per type and setting) and "
-            f"group folds ({group_folds} per grouping) took {elapsed:.0f} s.\n"
+            f"\nComparison, ablations ({ablation_splits} splits per type and setting: the "
+            f"main protocol's first) and group folds ({group_folds} per grouping) took "
+            f"{elapsed:.0f} s.\n\n| Stage | time (s) |\n|---|---|\n"
+            + "".join(f"| {k} | {v:.0f} |\n" for k, v in stage_s.items())
         )
         if days is not None:
             from emfall.eval.free_running import (
@@ -276,6 +299,7 @@ def _comparison(
                 "simulate_s": days[2],
             }
         payload["header"]["comparison_s"] = round(elapsed, 1)
+        payload["header"]["stage_s"] = {k: round(v, 1) for k, v in stage_s.items()}
         js.write_text(json.dumps(_finite(payload), indent=1), encoding="utf-8")
     except OSError as exc:
         raise RecordingError(f"cannot write the report to {args.out}: {exc}") from exc

@@ -265,13 +265,22 @@ def run_ablations(
     seed: int,
     run: Callable[..., list[SplitResult]],
     progress: ProgressFn | None = None,
+    main: Sequence[SplitResult] | None = None,
+    main_splits: int | None = None,
+    model_cache: dict[Any, Any] | None = None,
 ) -> dict[str, dict[str, list[SplitResult]]]:
     """EM-Fall's protocol under every ablation setting: table → setting → split results.
 
-    ``run`` is ``emfall.eval.protocol.run_protocol`` (passed in so a caller can reuse the
-    default setting's results). Settings equal to the default config are run once.
+    ``run`` is ``emfall.eval.protocol.run_protocol``. Settings equal to the default config
+    are run once. With ``main`` (the main protocol's results, drawn with ``main_splits``
+    splits per type and the same seed) the ablations use the first ``n_splits`` of those
+    splits: the default setting's rows are ``main``'s, and with ``model_cache`` (the one the
+    main run filled) the settings that change only the decision rule (the temporal-analysis
+    table) reuse its trained models; only the MLP-depth and window rows train again.
     """
     cache: dict[str, list[SplitResult]] = {}
+    if main is not None:
+        cache[repr(config)] = [r for r in main if r.split < n_splits]
     out: dict[str, dict[str, list[SplitResult]]] = {}
     settings = [(t, s, f) for t, rows in ABLATIONS.items() for s, f in rows.items()]
     it: Iterable[tuple[str, str, Callable[[InferenceConfig], InferenceConfig]]] = settings
@@ -281,7 +290,10 @@ def run_ablations(
         cfg = change(config)
         key = repr(cfg)
         if key not in cache:
-            cache[key] = run(by_type, cfg, n_splits=n_splits, seed=seed)
+            cache[key] = run(
+                by_type, cfg, n_splits=n_splits, seed=seed,
+                draw_splits=main_splits if main is not None else None, model_cache=model_cache,
+            )  # fmt: skip
         out.setdefault(table, {})[setting] = cache[key]
     return out
 

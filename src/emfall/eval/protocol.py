@@ -222,16 +222,25 @@ def run_protocol(
     seed: int,
     progress: ProgressFn | None = None,
     track_models: Mapping[str, DropMLP] | None = None,
+    draw_splits: int | None = None,
+    model_cache: dict[tuple[Any, ...], dict[str, DropMLP]] | None = None,
 ) -> list[SplitResult]:
     """Train and test on ``n_splits`` splits per scenario type (module docstring).
 
     ``track_models`` (optional) adds a fixed track-only model to each split's detector.
+    ``draw_splits`` (≥ ``n_splits``): draw that many splits per type, as a run with
+    ``n_splits = draw_splits`` does, and run the first ``n_splits`` of each: the same splits
+    as that run's first ones (the ablations use the main protocol's first splits).
+    ``model_cache``: trained models by (scenario type, split, training sequences, MLP and
+    feature settings), shared between calls: a setting that changes only the decision rule
+    reuses the models instead of training again.
     """
     rng = np.random.default_rng(seed)
     jobs: list[tuple[str, int, Split]] = []
+    drawn = max(n_splits, draw_splits or 0)
     for stype, datas in by_type.items():
-        splits = make_splits([bool(d.info.is_fall) for d in datas], n_splits, rng)
-        jobs += [(stype, i, s) for i, s in enumerate(splits)]
+        splits = make_splits([bool(d.info.is_fall) for d in datas], drawn, rng)
+        jobs += [(stype, i, s) for i, s in enumerate(splits[:n_splits])]
     it: Iterable[tuple[str, int, Split]] = jobs
     if progress is not None:
         it = progress(jobs, len(jobs))
@@ -241,7 +250,13 @@ def run_protocol(
         train = [datas[j] for j in split.train]
         val = [datas[j] for j in split.val]
         models: dict[str, DropMLP] = dict(track_models or {})
-        models.update(train_models(train, config, val=val, modes=("points",)))
+        key = (stype, i, split.train, split.val, repr(config.mlp), repr(config.features))
+        trained = model_cache.get(key) if model_cache is not None else None
+        if trained is None:
+            trained = train_models(train, config, val=val, modes=("points",))
+            if model_cache is not None:
+                model_cache[key] = trained
+        models.update(trained)
         detector = FallDetector(config, models)
         test_out = [detect_sequence(datas[j], detector) for j in split.test]
         val_out = [detect_sequence(d, detector) for d in val]
