@@ -97,8 +97,7 @@ def test_train_twice_identical_then_detect_and_evaluate(
 
     rep = tmp_path / "rep"
     argv = ["evaluate", "--dataset", str(tiny_dataset), "--out", str(rep), "--quick"]
-    # with 24 s of free-running life (one segment) for the false-alarms-per-hour section
-    assert run_cli([*argv, "--tracks", "oracle", "--day-minutes", "0.4"]) == 0
+    assert run_cli([*argv, "--tracks", "oracle"]) == 0
     md = (rep / "report.md").read_text()
     assert "| Normal Lighting | EM-Fall (paper, real data) | 100.0%" in md
     assert "emfall (ours, simulated)" in md
@@ -115,16 +114,35 @@ def test_train_twice_identical_then_detect_and_evaluate(
     for title in ("Training time per method", "Hard negatives", "Leave-subject-out",
                   "Leave-room-out (room_id)"):  # fmt: skip
         assert title in md
-    assert "# Free-running days: false alarms per hour and missed falls" in md
-    free = data["comparison"]["free_running"]
-    assert free["minutes"] == pytest.approx(0.4, abs=0.01)
-    assert set(free["methods"]) >= {"emfall", "emfall_shipped", "lt_fall"}
-    for png in ("roc_pr.png", "latency_hist.png", "confusion.png", "free_running.png"):
+    assert "Cross-modality availability per scene family" in md
+    for png in ("roc_pr.png", "latency_hist.png", "confusion.png"):
         assert (rep / png).stat().st_size > 1000
     ours = [[o["seq_id"] for o in s["outcomes"]] for s in data["splits"]]
     for method, splits in data["comparison"]["splits"].items():
         assert [s["test_ids"] for s in splits] == ours, method
     assert (rep / "config.toml").read_text().startswith("[radar]")
+
+
+def test_evaluate_free_running_days_section(
+    tiny_dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rep = tmp_path / "rep"
+    argv = ["evaluate", "--dataset", str(tiny_dataset), "--out", str(rep), "--quick",
+            "--tracks", "oracle", "--methods", "lt_fall", "--ablation-splits", "0",
+            "--group-folds", "0", "--day-minutes", "0.35"]  # fmt: skip
+    # 21 s of free-running life (one segment) for the false-alarms-per-hour section
+    assert run_cli(argv) == 0
+    assert "free-running emfall" in capsys.readouterr().out
+    md = (rep / "report.md").read_text()
+    assert "# Free-running days: false alarms per hour and missed falls" in md
+    assert "| EM-Fall (shipped model) | 0.01 |" in md
+    free = json.loads((rep / "results.json").read_text())["comparison"]["free_running"]
+    assert free["minutes"] == pytest.approx(0.35, abs=0.01)
+    assert set(free["methods"]) == {"emfall", "emfall_shipped", "lt_fall"}
+    for r in free["methods"].values():
+        assert r["hours"] == pytest.approx(0.35 / 60, abs=1e-3)
+        assert r["detected"] + r["missed"] == r["falls"] == len(free["segments"][0]["falls_s"])
+    assert (rep / "free_running.png").stat().st_size > 1000
 
 
 @pytest.mark.parametrize(

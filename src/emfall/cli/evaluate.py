@@ -275,6 +275,7 @@ def _comparison(
             f"{elapsed:.0f} s.\n\n| Stage | time (s) |\n|---|---|\n"
             + "".join(f"| {k} | {v:.0f} |\n" for k, v in stage_s.items())
         )
+        md += _availability(datas, results)
         if days is not None:
             from emfall.eval.free_running import (
                 free_running_markdown,
@@ -311,6 +312,28 @@ def _comparison(
             mcc = np.nanmean([r.test["mcc"] for r in base[best] if r.scenario_type == stype])
             print(f"{stype:15s} best baseline {best} MCC {100 * mcc:5.1f}%")
     return figures
+
+
+def _availability(datas: list[Any], results: list[Any]) -> str:
+    """The cross-modality availability section (empty for recordings without the
+    simulator's poses)."""
+    from emfall.eval.availability import availability_markdown, availability_table, radar_verdicts
+
+    rows = availability_table(
+        [d.info for d in datas], radar_verdicts([r.outcomes for r in results])
+    )
+    if not rows:
+        return ""
+    from emfall.errors import ConfigError
+    from emfall.sim.scenes.scenarios import scene_family
+
+    desc = {}
+    for r in rows:
+        try:
+            desc[r.family] = scene_family(r.family).description
+        except (ConfigError, KeyError, ValueError):
+            desc[r.family] = ""
+    return availability_markdown(rows, desc)
 
 
 def _free_running(
