@@ -7,7 +7,7 @@ from typing import Any
 
 import pytest
 from decision_fixtures import fall, inp, plan, target
-from hypothesis import example, given
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from emfall.decision import (
@@ -141,6 +141,8 @@ finite = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False)
     t=finite,
 )
 @example(pos=(0.0, 0.0, 0.0625), vel=(0.0, 0.0, 0.0), height=None, t=0.0)  # half-even rounding
+# a loaded CI machine draws slowly: the health check failed the gates at load 11
+@settings(deadline=None, suppress_health_check=[HealthCheck.too_slow])
 def test_round_trip_is_stable_under_rounding(
     pos: tuple[float, float, float],
     vel: tuple[float, float, float],
