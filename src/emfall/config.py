@@ -1086,7 +1086,7 @@ class LlmConfig:
     #: An answer arriving later than this is discarded and counted as a fallback (s).
     timeout_s: float = 10.0
     #: Reply length cap (tokens) and sampling temperature (0 = greedy, reproducible).
-    max_tokens: int = 120
+    max_tokens: int = 160
     temperature: float = 0.0
     #: Local backend: context window (tokens) and CPU threads.
     n_ctx: int = 2048

@@ -180,6 +180,9 @@ def run(args: argparse.Namespace) -> int:
             model=args.model if args.model is not None else llm_cfg.model,
             # the experiment scores the model, not the deadline: 60 s unless told otherwise
             timeout_s=args.timeout if args.timeout is not None else max(llm_cfg.timeout_s, 60.0),
+            # a valid reply is ~65-95 tokens (the per-decision grammar ends it): a tight cap
+            # stops a looping small model early instead of at the config's general limit
+            max_tokens=min(llm_cfg.max_tokens, 120),
         )
     decision = dataclasses.replace(config.decision, enabled=True, llm=llm_cfg)
     config = dataclasses.replace(config, decision=decision)
