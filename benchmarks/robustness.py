@@ -51,7 +51,7 @@ from emfall.eval.robustness import (
 from emfall.eval.sparse import SPARSE_LEVELS, thin_frames
 from emfall.eval.tracks import FrameTracks
 from emfall.inference.detector import FallDetector, load_detector_models
-from emfall.inference.rule import StageValues, decide
+from emfall.inference.rule import StageValues, decide, settled_limit
 from emfall.perception.stage import mount_of
 
 DENSITIES = ("sim", "thin")
@@ -143,13 +143,14 @@ def failed_stages(
     if rule.use_drop and not (values.p_drop >= threshold or values.physical):
         fails.append("D")
     verdict = decide(values, rule, drop_threshold=threshold, width_available=not track)
+    staged = rule.max_descent_s > 0.0 and values.descent_s > rule.max_descent_s
     if not verdict.z1:
-        fails.append("z1")
+        fails.append("descent" if staged else "z1")
     if rule.use_post_fall:
         if values.R_h <= rule.tau_r:
             fails.append("R_h")
         settled = values.settled_m
-        if rule.use_settled and settled == settled and not settled < rule.height_threshold_m:
+        if rule.use_settled and settled == settled and not settled < settled_limit(values, rule):
             fails.append("settled")
         if rule.use_width and not track and values.W_max <= rule.tau_w_m:
             fails.append("W_max")
@@ -187,15 +188,26 @@ def diagnose(p: Perceived, detector: FallDetector, caught: bool) -> tuple[str, .
             f"R_h:{v.R_h:.2f}",
             f"settled:{settled}",
             f"W_max:{v.W_max:.2f}",
+            f"standing:{v.standing_m:.2f}",
+            f"descent_s:{v.descent_s:.2f}",
         )
     return ()
 
 
-def detect(items: Iterable[Perceived], detector: FallDetector) -> list[Outcome]:
-    """Run ``detector`` (reset before each) over every perceived sequence."""
+def detect(
+    items: Iterable[Perceived],
+    detector: FallDetector,
+    *,
+    radar_x: float = EmfallConfig().radar.mount.x_m,
+    fov_deg: float = EmfallConfig().perception.elevation_fov_deg,
+) -> list[Outcome]:
+    """Run ``detector`` (reset before each, told the sequence's fixed mount at ``radar_x``,
+    y = 0, as ``Pipeline`` tells it) over every perceived sequence."""
     out: list[Outcome] = []
     for p in items:
         detector.reset()
+        h, tilt, _period = p.mount
+        detector.set_fixed_radar((radar_x, 0.0, h), tilt, fov_deg)
         times: list[float] = []
         for t, frame in zip(p.t, p.frames, strict=True):
             times.extend(e.t_confirmed_s for e in detector.update(frame, t) if e.kind == "fall")

@@ -713,8 +713,35 @@ class RuleConfig:
     #: settle_min_points points leaves the settled height unknown (the test is skipped and
     #: R_h decides): the body left the cloud, or the bottom of the field of view, low.
     settle_vanish_drop_m: float = 0.0
+    #: Inside z2, the settled height must also lie below this share of the track's own
+    #: standing height (the 90th percentile of h_avg over standing_window_s before the drop
+    #: episode, at least standing_min_m): heights relative to the person as the radar sees
+    #: them, so the test means the same at any mount. Real descents (calibration.md D, E,
+    #: H): a fall ends at 15-17 % of the standing height, a squat at about 41 %, a bend at
+    #: 60 %, a sit at 55-76 %, lying on a bed at 35-48 %. 1 = off (h_th alone).
+    settle_relative_max: float = 0.4
+    #: Inside z1, a staged descent is no fall: when the smoothed height took longer than this
+    #: (s) from half way to 20 % of the way from the standing height down to the settled height,
+    #: the drop is a deliberate lying down (kneel, hands and knees, lie: 3 s and more), not a
+    #: fall (10-90 % in 1.1 s, p90 1.6 s, a slow controlled fall 1.9 s: calibration.md E).
+    #: 0 = off.
+    max_descent_s: float = 3.0
+    #: Field-of-view floor: a fixed radar with a half elevation field of view of
+    #: ``[perception] elevation_fov_deg`` cannot report a point below
+    #: z_edge(r) = H - r * tan(tilt + fov) at horizontal range r (calibration.md G: points
+    #: below are reported at the edge), so a person lying there reads at the edge. R_h's h_th
+    #: and the settled limit become max(their value, min(z_edge + fov_edge_margin_m,
+    #: fov_edge_max_m)) at the candidate's position. 0 = off. Never above fov_edge_max_m (m),
+    #: below a seated person's mean point height (p50 0.91 m, calibration.md D): where the
+    #: radar cannot see below a seat it cannot tell a fall from a sit by height.
+    fov_edge_margin_m: float = 0.1
+    fov_edge_max_m: float = 0.7
 
     def __post_init__(self) -> None:
+        _in_range("fov_edge_margin_m", self.fov_edge_margin_m, 0.0, 1.0)
+        _in_range("fov_edge_max_m", self.fov_edge_max_m, 0.0, 3.0)
+        _in_range("settle_relative_max", self.settle_relative_max, 0.05, 1.0)
+        _in_range("max_descent_s", self.max_descent_s, 0.0, 30.0)
         _in_range("settle_window_s", self.settle_window_s, 0.05, 30.0)
         _in_range("drop_min_start_m", self.drop_min_start_m, 0.0, 3.0)
         _in_range("min_human_s", self.min_human_s, 0.0, 60.0)

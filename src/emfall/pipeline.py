@@ -33,6 +33,7 @@ from emfall.config import EmfallConfig
 from emfall.decision import DecisionStage, PlanState, emergency_actions
 from emfall.inference import FallDetector
 from emfall.perception import PerceptionStage
+from emfall.perception.stage import mount_of
 from emfall.types import Action, FallEvent, RadarFrame, RobotState, StepResult, Track
 
 __all__ = ["Pipeline"]
@@ -66,6 +67,13 @@ class Pipeline:
         self.fall: FallDetector | None = (
             FallDetector.from_config(config.inference) if config.inference.enabled else None
         )
+        if self.fall is not None:
+            # a fixed radar until a robot state arrives: where it cannot see the floor
+            mount = mount_of(config)
+            x, y, z = (float(v) for v in mount.T_RS[:3, 3])
+            self.fall.set_fixed_radar(
+                (x, y, z), mount.elevation_tilt_deg, config.perception.elevation_fov_deg
+            )
         # DECISION STAGE (construction): off with [decision] enabled = false.
         self.decision: DecisionStage | None = (
             DecisionStage(config.decision) if config.decision.enabled else None
@@ -93,7 +101,13 @@ class Pipeline:
 
     def add_odometry(self, state: RobotState) -> None:
         """Feed odometry at its own rate (interpolated to each frame's timestamp)."""
+        self._moving()
         self.perception.add_odometry(state)
+
+    def _moving(self) -> None:
+        """A robot state came: the radar moves, the detector's fixed-radar floor is off."""
+        if self.fall is not None and self.fall.fixed_radar is not None:
+            self.fall.set_fixed_radar(None)
 
     def set_plan(self, plan: PlanState | None) -> None:
         """The latest planner outputs for the decision stage (``None``: no planner runs)."""
@@ -132,6 +146,8 @@ class Pipeline:
         """Process one frame (contract); never raises on bad input."""
         t0 = time.perf_counter()
         tracks: tuple[Track, ...]
+        if robot_state is not None:
+            self._moving()
         try:
             frame = self._guard(frame)
             tracks = self.perception.step(frame, robot_state)

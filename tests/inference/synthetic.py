@@ -34,6 +34,7 @@ def person_tracks(
     is_human: bool = True,
     source: str = "points",
     lost_after_s: float | None = None,
+    lying_below_m: float = 0.5,
 ) -> list[tuple[float, tuple[Track, ...]]]:
     """``(t, tracks)`` per frame for one target whose mean point height is ``height(t)``."""
     rng = np.random.default_rng(seed)
@@ -48,7 +49,11 @@ def person_tracks(
         h = height(t)
         quiet = silent(t)
         n = 0 if quiet else int(rng.integers(1, points_per_frame + 1))
-        pts = empty_points() if source == "radar" else make_points(rng, n, 2.0, 1.0, h, h < 0.5)
+        pts = (
+            empty_points()
+            if source == "radar"
+            else make_points(rng, n, 2.0, 1.0, h, h < lying_below_m)
+        )
         if n or source == "radar":
             last_update = t
         state = np.array([2.0, 1.0, 0.9 * h, 0.0, 0.0, 0.0])

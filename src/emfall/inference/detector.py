@@ -40,6 +40,7 @@ latency from the simulated impact).
 
 from __future__ import annotations
 
+import dataclasses
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -56,10 +57,14 @@ from emfall.inference.mlp import DropMLP, load_models
 from emfall.inference.rule import (
     StageValues,
     decide,
+    descent_time,
     drop_span,
     drop_span_value,
+    edge_floor,
+    fov_edge_height,
     post_fall_values,
     settled_height,
+    standing_height,
 )
 from emfall.types import FallEvent, Track
 
@@ -164,11 +169,24 @@ class FallDetector:
         self.judged: list[tuple[int, float, float, bool, StageValues]] = []
         #: Largest drop probability seen since the last reset.
         self.max_probability = 0.0
+        #: A fixed radar's position (world x, y, z), down-tilt and half elevation field of
+        #: view (deg), for the field-of-view floor (``rule.fov_edge_height``); None: unknown
+        #: (a moving platform), no floor.
+        self.fixed_radar: tuple[tuple[float, float, float], float, float] | None = None
 
     @classmethod
     def from_config(cls, config: InferenceConfig) -> FallDetector:
         """A detector with the models named by ``config.mlp.model_path`` (or the shipped one)."""
         return cls(config, load_detector_models(config.mlp.model_path))
+
+    def set_fixed_radar(
+        self,
+        position: tuple[float, float, float] | None,
+        tilt_deg: float = 0.0,
+        fov_deg: float = 20.0,
+    ) -> None:
+        """Where a fixed radar sits (world frame) for the field-of-view floor; None = unknown."""
+        self.fixed_radar = None if position is None else (position, tilt_deg, fov_deg)
 
     def reset(self) -> None:
         """Forget every track, candidate and fallen person."""
@@ -295,7 +313,8 @@ class FallDetector:
             return
         hs = st.heights
         hs.append((t, h_now, st.features.height_age_s == 0.0))
-        keep = max(self.config.rule.standing_window_s, self._keep_s)
+        # the standing height before a candidate's episode is read at its judgement
+        keep = self.config.rule.standing_window_s + self._keep_s
         while hs and hs[0][0] < t - keep:
             hs.popleft()
 
@@ -364,6 +383,31 @@ class FallDetector:
             tz, z, cand.t_f, t, rule.settle_window_s, rule.settle_min_points, fallback, vanished
         )
 
+    def _descent(
+        self, st: _TrackState, cand: _Candidate, values: StageValues, t: float
+    ) -> StageValues:
+        """``values`` with the standing height before the episode and the descent time
+        (``rule.standing_height``, ``rule.descent_time``) filled in when needed."""
+        rule = self.config.rule
+        if rule.settle_relative_max >= 1.0 and rule.max_descent_s <= 0.0:
+            return values
+        rows = [(tt, h) for (tt, h, fr) in st.heights if fr]
+        if len(rows) < 2:
+            return values
+        a = np.array(rows, dtype=np.float64)
+        ts, hs = a[:, 0], a[:, 1]
+        t_start = cand.t_start if cand.t_start == cand.t_start else cand.t_f
+        standing = standing_height(ts, hs, t_start, rule.standing_window_s, rule.standing_min_m)
+        low = values.settled_m
+        if low != low:
+            post = hs[(ts > cand.t_f) & (ts <= t)]
+            low = float(np.percentile(post, 10.0)) if post.shape[0] else float("nan")
+        descent = float("nan")
+        if rule.max_descent_s > 0.0 and standing == standing and low == low:
+            t_from = t_start - rule.physical_drop_window_s
+            descent = descent_time(ts, hs, t_from, t, standing, low)
+        return dataclasses.replace(values, standing_m=standing, descent_s=descent)
+
     def _arrays(self, st: _TrackState) -> tuple[F64, F64, F64, F64, NDArray[np.bool_]]:
         h = np.array([r[:4] for r in st.hist], dtype=np.float64).reshape(-1, 4)
         fresh = np.array([r[4] for r in st.hist], dtype=bool)
@@ -398,6 +442,14 @@ class FallDetector:
             # Optionally the window may end anywhere in the episode (rule.drop_span_value).
             t_from = cand.t_start if rule.pre_fall_over_episode else cand.t_f
             cand.H_avg = drop_span_value(ts, dh, t_from + lag, cand.t_f + lag, rule.pre_window_s)
+            edge = float("nan")
+            if self.fixed_radar is not None and rule.fov_edge_margin_m > 0.0:
+                pos, tilt, fov = self.fixed_radar
+                edge = fov_edge_height(pos, tilt, fov, cand.position)
+            h_down = max(
+                rule.height_threshold_m,
+                edge_floor(StageValues(0.0, 0.0, 0.0, 0.0, edge_m=edge), rule),
+            )
             w_max, r_h, n_post, n_fresh = post_fall_values(
                 ts,
                 fh,
@@ -405,8 +457,8 @@ class FallDetector:
                 fresh,
                 cand.t_f,
                 rule.verification_s,
-                rule.height_threshold_m,
-                rule.silent_down_below_m,
+                h_down,
+                max(rule.silent_down_below_m, h_down),
                 rule.fresh_check_min_frames,
             )
             fallback = float(fh[-1]) if fh.shape[0] else float("nan")
@@ -425,7 +477,9 @@ class FallDetector:
                 settled_m=self._settled(st, cand, t, fallback, vanished)
                 if rule.use_settled
                 else float("nan"),
+                edge_m=edge,
             )
+            values = self._descent(st, cand, values, t)
             verdict = decide(
                 values, rule, drop_threshold=self._threshold, width_available=st.mode == "points"
             )
@@ -460,6 +514,9 @@ class FallDetector:
                         "drop_m": values.drop_m,
                         "drop_span_m": values.drop_span_m,
                         "settled_m": values.settled_m,
+                        "standing_m": values.standing_m,
+                        "descent_s": values.descent_s,
+                        "edge_m": values.edge_m,
                         "track_only": float(st.mode == "track"),
                     },
                     kind="fall",

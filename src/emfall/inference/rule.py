@@ -52,11 +52,16 @@ __all__ = [
     "RuleDecision",
     "StageValues",
     "decide",
+    "descent_time",
     "drop_span",
     "drop_span_value",
+    "edge_floor",
+    "fov_edge_height",
     "post_fall_values",
     "pre_fall_value",
     "settled_height",
+    "settled_limit",
+    "standing_height",
 ]
 
 F64 = NDArray[np.float64]
@@ -82,6 +87,14 @@ class StageValues:
     drop_span_m: float = 0.0
     #: The settled post-drop height (m above the floor; NaN when unknown): ``settled_height``.
     settled_m: float = float("nan")
+    #: The track's standing height before the drop (m; NaN when unknown): ``standing_height``.
+    standing_m: float = float("nan")
+    #: How long the descent took from 50 % to 20 % of the way down (s; NaN when unknown):
+    #: ``descent_time``.
+    descent_s: float = float("nan")
+    #: The lowest height the radar can report at the candidate's position (m; NaN when
+    #: unknown, e.g. a moving platform): ``fov_edge_height``.
+    edge_m: float = float("nan")
 
 
 @dataclass(frozen=True, slots=True)
@@ -179,6 +192,42 @@ def settled_height(
     return float(fallback_m)
 
 
+def standing_height(t: F64, h: F64, t_before: float, window_s: float, floor_m: float) -> float:
+    """The standing height before ``t_before``: the 90th percentile of ``h`` (smoothed
+    height of frames with points, times ``t``) over ``[t_before - window_s, t_before)``, at
+    least ``floor_m``; NaN when that window holds no frame."""
+    sel = (t >= t_before - window_s) & (t < t_before)
+    if not np.any(sel):
+        return float("nan")
+    return max(float(np.percentile(h[sel], 90.0)), floor_m)
+
+
+def descent_time(t: F64, h: F64, t_from: float, t_to: float, top_m: float, low_m: float) -> float:
+    """Seconds the smoothed height ``h`` (frames with points, times ``t``) took from half way
+    between ``top_m`` and ``low_m`` down to 20 % of the way above ``low_m``.
+
+    The bottom is the first frame in ``[t_from, t_to]`` at or below the 20 % level; the top is
+    the last frame before it at or above the half-way level (the earliest frame held when none
+    is: the descent started before the history, i.e. it is long). Half way, not near the top:
+    a walking person's sparse cloud often reads well below their standing height (table D:
+    walking p50 1.29 m against standing 1.66 m), and a fall from a seat starts at half height;
+    a kneeling person (0.55-0.7 m) is below it, so the pauses of a staged lying down count. NaN when the height never
+    reached the 20 % level or the levels make no sense (``top_m <= low_m``): the settled test
+    judges those.
+    """
+    if not (top_m > low_m) or t.shape[0] == 0:
+        return float("nan")
+    hi = low_m + 0.5 * (top_m - low_m)
+    lo = low_m + 0.2 * (top_m - low_m)
+    bottom = np.flatnonzero((t >= t_from) & (t <= t_to) & (h <= lo))
+    if not bottom.size:
+        return float("nan")
+    b = int(bottom[0])
+    above = np.flatnonzero(h[:b] >= hi)
+    start = float(t[above[-1]]) if above.size else float(t[0])
+    return float(t[b]) - start
+
+
 def post_fall_values(
     t: F64,
     frame_height: F64,
@@ -231,6 +280,37 @@ def _logit(p: float) -> float:
     return math.log(p / (1.0 - p))
 
 
+def fov_edge_height(
+    sensor: tuple[float, float, float], tilt_deg: float, fov_deg: float, xy: F64
+) -> float:
+    """The lowest height (m above the floor) a fixed radar at ``sensor`` (x, y, z in the
+    world frame), tilted down by ``tilt_deg`` with a half elevation field of view of
+    ``fov_deg``, can report at horizontal position ``xy``; 0 when it sees the floor there."""
+    r = math.hypot(float(xy[0]) - sensor[0], float(xy[1]) - sensor[1])
+    angle = math.radians(tilt_deg + fov_deg)
+    if angle >= math.pi / 2:
+        return 0.0
+    return max(0.0, sensor[2] - r * math.tan(angle))
+
+
+def edge_floor(values: StageValues, config: RuleConfig) -> float:
+    """The field-of-view floor's share of the "down" threshold (m; 0 when off or unknown):
+    ``min(edge + fov_edge_margin_m, fov_edge_max_m)`` where the radar cannot see the floor."""
+    if config.fov_edge_margin_m <= 0.0 or values.edge_m != values.edge_m or values.edge_m <= 0:
+        return 0.0
+    return min(values.edge_m + config.fov_edge_margin_m, config.fov_edge_max_m)
+
+
+def settled_limit(values: StageValues, config: RuleConfig) -> float:
+    """The height (m) the settled height must lie below: ``h_th``, and
+    ``settle_relative_max`` times the standing height when that is known; raised to the
+    field-of-view floor (``edge_floor``) where the radar cannot see lower."""
+    limit = config.height_threshold_m
+    if config.settle_relative_max < 1.0 and values.standing_m == values.standing_m:
+        limit = min(limit, config.settle_relative_max * values.standing_m)
+    return max(limit, edge_floor(values, config))
+
+
 def decide(
     values: StageValues,
     config: RuleConfig,
@@ -262,13 +342,18 @@ def decide(
             margin = max(margin, values.drop_span_m - config.tau_dh_m)
         z1 = margin > 0.0
         soft.append(_soft(margin, 0.1))
+        if config.max_descent_s > 0.0 and values.descent_s == values.descent_s:
+            # a staged, slow descent (a deliberate lying down) is no fall
+            z1 = z1 and values.descent_s <= config.max_descent_s
+            soft.append(_soft(config.max_descent_s - values.descent_s, 0.2))
     z2 = True
     if config.use_post_fall:
         r_ok = values.R_h > config.tau_r
         soft.append(_soft(values.R_h - config.tau_r, 0.05))
         if config.use_settled and values.settled_m == values.settled_m:
-            r_ok = r_ok and values.settled_m < config.height_threshold_m
-            soft.append(_soft(config.height_threshold_m - values.settled_m, 0.05))
+            below = settled_limit(values, config)
+            r_ok = r_ok and values.settled_m < below
+            soft.append(_soft(below - values.settled_m, 0.05))
         w_ok = True
         if config.use_width and width_available:
             w_ok = values.W_max > config.tau_w_m

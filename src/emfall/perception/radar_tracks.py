@@ -230,9 +230,12 @@ class RadarTrackSource:
             # track-only log without TLV 1012: TI's centre sits ~0.6 m below the top of body
             lv.height_m = float(pos[2]) + 0.6
         if not math.isfinite(median):
-            # no points of its own (track-only logs): TI's centre height stands in, or half
-            # of TI's top-of-body height
-            median = 0.5 * ti_height if ti_height is not None else float(pos[2]) + 0.25
+            # no points of its own (track-only logs): TI's centre height (the centroid of the
+            # points TI associated: about the body's middle) or half of TI's top-of-body
+            # height, whichever is higher. Half the top alone read a 1.45-1.6 m person as
+            # 0.73-0.8 m, under human_min_median_m, and the track never turned human.
+            centre = float(pos[2])
+            median = max(centre, 0.5 * ti_height) if ti_height is not None else centre + 0.25
         cloudless = clock - self._last_cloud_s > prm.vote_window_s
         # TI's own height (TLV 1012) or a log without any cloud: the vote rests on the
         # height, not on a point count
