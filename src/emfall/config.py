@@ -719,7 +719,7 @@ class RuleConfig:
     #: them, so the test means the same at any mount. Real descents (calibration.md D, E,
     #: H): a fall ends at 15-17 % of the standing height, a squat at about 41 %, a bend at
     #: 60 %, a sit at 55-76 %, lying on a bed at 35-48 %. 1 = off (h_th alone).
-    settle_relative_max: float = 0.4
+    settle_relative_max: float = 0.35
     #: Inside z1, a staged descent is no fall: when the smoothed height took longer than this
     #: (s) from half way to 20 % of the way from the standing height down to the settled height,
     #: the drop is a deliberate lying down (kneel, hands and knees, lie: 3 s and more), not a

@@ -211,9 +211,9 @@ def descent_time(t: F64, h: F64, t_from: float, t_to: float, top_m: float, low_m
     is: the descent started before the history, i.e. it is long). Half way, not near the top:
     a walking person's sparse cloud often reads well below their standing height (table D:
     walking p50 1.29 m against standing 1.66 m), and a fall from a seat starts at half height;
-    a kneeling person (0.55-0.7 m) is below it, so the pauses of a staged lying down count. NaN when the height never
-    reached the 20 % level or the levels make no sense (``top_m <= low_m``): the settled test
-    judges those.
+    a kneeling person (0.55-0.7 m) is below it, so the pauses of a staged lying down count.
+    NaN when the height never reached the 20 % level or the levels make no sense
+    (``top_m <= low_m``): the settled test judges those.
     """
     if not (top_m > low_m) or t.shape[0] == 0:
         return float("nan")
