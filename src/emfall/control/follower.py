@@ -412,13 +412,18 @@ class FollowController:
         cfg = self.config
         p_h = np.asarray(leader.state[:2], dtype=np.float64)
         sub = self.scheduler.update(t_s, pose[:2], p_h, leader.state[3:5], leader.track_id)
+        # Eq. 3 caps the pursuit: inside rho with a still person it is 0, so a robot that the
+        # person walked up to could not back away (a doorway standoff). Closer than d, the
+        # robot may retreat at k_v per metre short of d (beyond the paper).
+        short = cfg.follow_distance_m - sub.distance_m
+        v_cap = max(sub.v_max_mps, min(cfg.speed_cap_mps, cfg.speed_gain_per_s * max(short, 0.0)))
         return self._plan(
             t_s,
             dt,
             pose,
             sub.goal_xy,
             mode="follow",
-            v_cap=sub.v_max_mps,
+            v_cap=v_cap,
             look_at=p_h,
             keep_out=(float(p_h[0]), float(p_h[1]), cfg.capture_distance_m),
             obstacles=obstacles,
