@@ -63,10 +63,11 @@ def register(sub: Any) -> argparse.ArgumentParser:
     su = mk.add_argument_group(
         "radar set-ups",
         "Each sequence draws its radar from a mix (recorded as 'setup' in the manifest). "
-        "Default mix: robot-carried 60 %% (0.8-1.3 m) / fixed 40 %% (1.4-2.2 m), down-tilt "
-        "0-15 deg, 3D People Tracking 75 %% (55 ms frames 70 %%, 100 ms 30 %%) / "
-        "minor-motion 25 %% (100 ms); radar module IWR6843ISK 50 %% / AOP-style "
-        "wide-elevation 50 %%.",
+        "Default mix: robot-carried 60 % (0.8-1.3 m) / fixed 40 % (1.4-2.2 m), down-tilt "
+        "0-15 deg where the radar still sees a standing head 2 m away and the floor from "
+        "3 m on, 3D People Tracking 75 % (55 ms frames 70 %, 100 ms 30 %) / "
+        "minor-motion 25 % (100 ms); radar module IWR6843ISK 50 % / AOP-style "
+        "wide-elevation 50 %.",
     )
     su.add_argument(
         "--setups",

@@ -99,6 +99,11 @@ class Person:
             subject_id=self.subject.subject_id,
         )
 
+    def prefetch(self, t_s: ArrayLike) -> None:
+        """Evaluate the poses of the upcoming frame times ``t_s`` ``(T,)`` in one pass (a
+        speed-up only: ``truth`` and ``scatterers`` at those times return the same values)."""
+        self._poses.prefetch(np.asarray(t_s, dtype=np.float64))
+
     def truths(self, t_s: ArrayLike) -> list[ObjectTruth]:
         """Ground truth at many times ``t_s`` ``(T,)``, evaluated in one vectorised pass."""
         t = np.atleast_1d(np.asarray(t_s, dtype=np.float64))

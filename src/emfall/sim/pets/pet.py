@@ -67,7 +67,14 @@ class Pet:
         Finite-difference step for velocities (s).
     """
 
-    def __init__(self, object_id: int, species: Species, script: PetScript, *, dt_s: float = 0.005):
+    def __init__(
+        self,
+        object_id: int,
+        species: Species,
+        script: PetScript,
+        *,
+        dt_s: float = 0.005,
+    ):
         if script.species != species:
             raise ValueError(
                 f"Pet {object_id}: the script is for a {script.species!r}, not {species!r}"
@@ -98,6 +105,11 @@ class Pet:
     def joints(self, t_s: ArrayLike) -> F64:
         """``(T, 12, 3)`` pet joints (m, world)."""
         return pet_forward_kinematics(self.script.params(t_s), self.script.size)
+
+    def prefetch(self, t_s: ArrayLike) -> None:
+        """Evaluate the poses of the upcoming frame times ``t_s`` ``(T,)`` in one pass (a
+        speed-up only: ``truth`` and ``scatterers`` at those times return the same values)."""
+        self._poses.prefetch(np.asarray(t_s, dtype=np.float64))
 
     def truths(self, t_s: ArrayLike) -> list[ObjectTruth]:
         """Ground truth at many times."""

@@ -39,7 +39,10 @@ class Actor(Protocol):
     def truth(self, t_s: float) -> ObjectTruth: ...
 
     def scatterers(
-        self, t_s: float, radar_position_w: NDArray[np.float64], rng: np.random.Generator
+        self,
+        t_s: float,
+        radar_position_w: NDArray[np.float64],
+        rng: np.random.Generator,
     ) -> Scatterers: ...
 
 
@@ -99,6 +102,10 @@ class SceneRun:
     sensor_poses: list[NDArray[np.float64]]
 
 
+#: Frames whose actor poses ``SceneSimulator`` evaluates in one batch (``prefetch``).
+PREFETCH_FRAMES = 256
+
+
 class SceneSimulator:
     """Steps a ``Scene``; deterministic for a given seed.
 
@@ -152,8 +159,15 @@ class SceneSimulator:
         self.sensor.rng = np.random.default_rng(self._sensor_seed)
         actor_rng = np.random.default_rng(self._actor_seed)
         dt = scene.frame_period_s
+        ahead = [a.prefetch for a in scene.actors if hasattr(a, "prefetch")]
         for k in range(scene.num_frames):
             t = k * dt
+            if ahead and k % PREFETCH_FRAMES == 0:
+                times = np.array(
+                    [i * dt for i in range(k, min(k + PREFETCH_FRAMES, scene.num_frames))]
+                )
+                for prefetch in ahead:
+                    prefetch(times)
             platform.advance_to(t)
             T_WS = platform.T_WS()
             v_sensor = platform.sensor_velocity_w()
