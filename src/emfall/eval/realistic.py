@@ -221,6 +221,26 @@ def _profile(
     return h, top, dh
 
 
+def _down_hold_up(
+    segments: list[_Segment],
+    h_stand: float,
+    top_stand: float,
+    t0: float,
+    down_s: float,
+    h_to: float,
+    top_to: float,
+    down_phase: str,
+    up_after_s: float,
+    rise_s: float,
+) -> float:
+    """Append "go down over ``down_s``, get up ``up_after_s`` after ``t0`` over ``rise_s``"
+    (sit, squat, bend) to ``segments``; returns the recording's end, 4 s after standing."""
+    segments.append(_Segment(t0, down_s, h_to, top_to, down_phase, "hold"))
+    t_up = t0 + up_after_s
+    segments.append(_Segment(t_up, rise_s, h_stand, top_stand, "move", "stand"))
+    return t_up + 4.0
+
+
 def _phase_of(
     t: F64, walk_end: float, segments: Sequence[_Segment], still_after: float
 ) -> list[str]:
@@ -316,61 +336,57 @@ def make_recording(case: RealisticCase) -> Recording:
     else:
         act = case.activity
         if act == "sit_chair":
-            segments.append(
-                _Segment(
-                    t_act,
-                    0.86 / 0.608,
-                    0.91 * h_stand / 1.66,
-                    1.34 * top_stand / 1.76,
-                    "move",
-                    "hold",
-                )
+            t_end = _down_hold_up(
+                segments,
+                h_stand,
+                top_stand,
+                t_act,
+                0.86 / 0.608,
+                0.91 * h_stand / 1.66,
+                1.34 * top_stand / 1.76,
+                "move",
+                1.4 + rng.uniform(4.0, 8.0),
+                1.6,
             )
-            t_up = t_act + 1.4 + rng.uniform(4.0, 8.0)
-            segments.append(_Segment(t_up, 1.6, h_stand, top_stand, "move", "stand"))
-            t_end = t_up + 4.0
         elif act == "sit_sofa":  # dropping onto a low sofa: fast and deep
-            segments.append(
-                _Segment(
-                    t_act,
-                    rng.uniform(0.45, 0.7) / 0.608,
-                    rng.uniform(0.62, 0.78),
-                    rng.uniform(1.05, 1.2),
-                    "drop",
-                    "hold",
-                )
+            t_end = _down_hold_up(
+                segments,
+                h_stand,
+                top_stand,
+                t_act,
+                rng.uniform(0.45, 0.7) / 0.608,
+                rng.uniform(0.62, 0.78),
+                rng.uniform(1.05, 1.2),
+                "drop",
+                1.0 + rng.uniform(5.0, 8.0),
+                1.8,
             )
-            t_up = t_act + 1.0 + rng.uniform(5.0, 8.0)
-            segments.append(_Segment(t_up, 1.8, h_stand, top_stand, "move", "stand"))
-            t_end = t_up + 4.0
         elif act == "squat":
-            segments.append(
-                _Segment(
-                    t_act,
-                    1.09 / 0.608,
-                    rng.uniform(0.50, 0.70),
-                    0.73 * top_stand / 1.72,
-                    "move",
-                    "hold",
-                )
+            t_end = _down_hold_up(
+                segments,
+                h_stand,
+                top_stand,
+                t_act,
+                1.09 / 0.608,
+                rng.uniform(0.50, 0.70),
+                0.73 * top_stand / 1.72,
+                "move",
+                1.8 + rng.uniform(1.0, 4.0),
+                1.5,
             )
-            t_up = t_act + 1.8 + rng.uniform(1.0, 4.0)
-            segments.append(_Segment(t_up, 1.5, h_stand, top_stand, "move", "stand"))
-            t_end = t_up + 4.0
         elif act == "bend":
-            segments.append(
-                _Segment(
-                    t_act,
-                    0.92 / 0.608,
-                    rng.uniform(0.85, 1.05),
-                    1.03 * top_stand / 1.72,
-                    "move",
-                    "hold",
-                )
+            t_end = _down_hold_up(
+                segments,
+                h_stand,
+                top_stand,
+                t_act,
+                0.92 / 0.608,
+                rng.uniform(0.85, 1.05),
+                1.03 * top_stand / 1.72,
+                "move",
+                1.5 + rng.uniform(1.0, 3.0),
+                1.4,
             )
-            t_up = t_act + 1.5 + rng.uniform(1.0, 3.0)
-            segments.append(_Segment(t_up, 1.4, h_stand, top_stand, "move", "stand"))
-            t_end = t_up + 4.0
         elif act == "lie_bed":  # sit on the bed's edge, then lie back on it
             segments.append(
                 _Segment(
