@@ -145,6 +145,23 @@ class ContinuityResult:
     verification_latency_added_s: float
     config: dict[str, Any]
 
+    @classmethod
+    def from_settings(
+        cls,
+        settings: list[SettingResult],
+        times_s: F64,
+        config: dict[str, Any],
+    ) -> ContinuityResult:
+        """Settings ordered (a), (b), (c), (c'): the ablation is (c) against (c')."""
+        c, c0 = settings[2], settings[3]
+        only = max(c.detected - c0.detected, 0)
+        added = (
+            float(np.median(c.latencies_s) - np.median(c0.latencies_s))
+            if c.latencies_s and c0.latencies_s
+            else float("nan")
+        )
+        return cls(settings, times_s, only, added, config)
+
     def table_markdown(self) -> str:
         rows = [s.summary() for s in self.settings]
         head = (
@@ -423,12 +440,6 @@ def run_continuity(
         progress,
         **score,
     )
-    only = max(c.detected - c0.detected, 0)
-    added = (
-        float(np.median(c.latencies_s) - np.median(c0.latencies_s))
-        if c.latencies_s and c0.latencies_s
-        else float("nan")
-    )
     meta = {
         "duration_s": duration_s,
         "seed": seed,
@@ -437,7 +448,7 @@ def run_continuity(
         "confirm_window_s": confirm_window_s,
         "model": "floor-plan view model (module docstring)",
     }
-    return ContinuityResult([a, b, c, c0], times, only, added, meta)
+    return ContinuityResult.from_settings([a, b, c, c0], times, meta)
 
 
 def write_report(result: ContinuityResult, out_dir: Path) -> dict[str, Path]:

@@ -251,12 +251,6 @@ def run_continuity_radar(
         dt,
         cfg.control.capture_distance_m,
     )
-    only = max(c.detected - c0.detected, 0)
-    added = (
-        float(np.median(c.latencies_s) - np.median(c0.latencies_s))
-        if c.latencies_s and c0.latencies_s
-        else float("nan")
-    )
     meta = {
         "duration_s": duration_s,
         "seed": seed,
@@ -265,4 +259,4 @@ def run_continuity_radar(
         "model": "radar simulator + Pipeline (emfall.eval.continuity_radar)",
     }
     times = np.arange(n, dtype=np.float64) * dt
-    return ContinuityResult([a, b, c, c0], times, only, added, meta)
+    return ContinuityResult.from_settings([a, b, c, c0], times, meta)
