@@ -71,6 +71,18 @@ def main() -> None:
     ap.add_argument("--variants", default="3dpt,pose,track", help="comma list of variants")
     ap.add_argument("--config", default=None, help="a TOML config to start from")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--keep-period",
+        action="store_true",
+        help="leave radar.frame_period_s at the config's value and send frames without a "
+        "period (as decoded TI frames arrive): a user who does not set it",
+    )
+    ap.add_argument(
+        "--keep-source",
+        action="store_true",
+        help="track-only recordings with the config's perception.source (default auto) "
+        "instead of source = radar",
+    )
     args = ap.parse_args()
 
     base = load_config(args.config) if args.config else load_config()
@@ -97,7 +109,7 @@ def main() -> None:
             source,
             seed=args.seed * 1000 + rep,  # type: ignore[arg-type]
         )
-        res = run_case(case, base)
+        res = run_case(case, base, set_period=not args.keep_period, set_source=not args.keep_source)
         variant_of[id(res)] = variant
         results.append(res)
     elapsed = time.perf_counter() - t0
@@ -137,6 +149,9 @@ def main() -> None:
         "quick": args.quick,
         "mounts": len(mounts),
         "reps": reps,
+        "seed": args.seed,
+        "period_set": not args.keep_period,
+        "source_set": not args.keep_source,
         "recordings": len(results),
         "overall": _rates(results),
         "by_variant": group(lambda r: variant_of[id(r)]),

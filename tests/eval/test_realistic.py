@@ -152,6 +152,15 @@ def test_config_sets_the_mount_period_and_track_source() -> None:
     assert cfg.radar.frame_period_s == 0.1
     assert cfg.perception.source == "radar"
     assert realistic_config(base, RealisticCase("walk")).perception.source == base.perception.source
+    kept = realistic_config(
+        base,
+        RealisticCase("walk", 2.2, 15.0, 0.1, "3dpt", "track"),
+        set_period=False,
+        set_source=False,
+    )
+    assert kept.radar.mount.height_m == 2.2
+    assert kept.radar.frame_period_s == base.radar.frame_period_s
+    assert kept.perception.source == base.perception.source
 
 
 def _event(t_conf: float, kind: str = "fall") -> FallEvent:

@@ -707,9 +707,19 @@ def _track_frame(
 # ----------------------------------------------------------------------------- running it
 
 
-def realistic_config(base: EmfallConfig, case: RealisticCase) -> EmfallConfig:
+def realistic_config(
+    base: EmfallConfig,
+    case: RealisticCase,
+    *,
+    set_period: bool = True,
+    set_source: bool = True,
+) -> EmfallConfig:
     """``base`` with the case's fixed mount, frame period and (track-only) source set, as a
-    user of a fixed radar sets them."""
+    user of a fixed radar sets them.
+
+    ``set_period=False`` keeps ``base``'s frame period and ``set_source=False`` its
+    perception source (the default ``auto``): a user who only enters the mount.
+    """
     mount = dataclasses.replace(
         base.radar.mount,
         height_m=case.height_m,
@@ -718,9 +728,10 @@ def realistic_config(base: EmfallConfig, case: RealisticCase) -> EmfallConfig:
         x_m=0.0,
         y_m=0.0,
     )
-    radar = dataclasses.replace(base.radar, mount=mount, frame_period_s=case.frame_period_s)
+    period = case.frame_period_s if set_period else base.radar.frame_period_s
+    radar = dataclasses.replace(base.radar, mount=mount, frame_period_s=period)
     cfg = dataclasses.replace(base, radar=radar)
-    if case.source == "track":
+    if case.source == "track" and set_source:
         cfg = dataclasses.replace(
             cfg, perception=dataclasses.replace(cfg.perception, source="radar")
         )
@@ -737,13 +748,27 @@ def score_events(case: RealisticCase, t_impact_s: float, events: Iterable[FallEv
     return CaseResult(case, False, bool(falls), len(falls), float("nan"))
 
 
-def run_case(case: RealisticCase, base: EmfallConfig) -> CaseResult:
-    """Draw ``case`` and run it through ``Pipeline`` as the contract calls it."""
+def run_case(
+    case: RealisticCase,
+    base: EmfallConfig,
+    *,
+    set_period: bool = True,
+    set_source: bool = True,
+) -> CaseResult:
+    """Draw ``case`` and run it through ``Pipeline`` as the contract calls it.
+
+    With ``set_period=False`` the frames carry no frame period (as decoded TI frames do not)
+    and the config keeps ``base``'s; ``set_source`` as in :func:`realistic_config`.
+    """
     from emfall.pipeline import Pipeline
 
     rec = make_recording(case)
-    pipe = Pipeline.from_config(realistic_config(base, case))
+    pipe = Pipeline.from_config(
+        realistic_config(base, case, set_period=set_period, set_source=set_source)
+    )
     events: list[FallEvent] = []
     for frame in rec.frames:
+        if not set_period:
+            frame = dataclasses.replace(frame, frame_period_s=None)
         events.extend(pipe.step(frame, None).events)
     return score_events(case, rec.t_impact_s, events)
