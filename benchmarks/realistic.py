@@ -13,8 +13,12 @@ period and activity, events per caught fall, latency after the impact (p50 / p90
 the run time. ``--quick`` runs 4 mounts × 1 seed (CI-sized, about a minute); the default runs
 all 18 mounts × ``--reps`` seeds.
 
+Opt-in extras beyond the default grid (kept out of it so numbers stay comparable across
+sessions): ``--variants ...,lowpower`` (an IWRL6432 at 1-5 points a frame that keeps still
+people) and ``--extra`` (adds a fall in mid-stride, ``fall_walking``).
+
 Run: ``PYTHONPATH=src nice -n 10 python benchmarks/realistic.py [--quick] [--reps N]
-[--variants 3dpt,pose,track] [--config FILE]``.
+[--variants 3dpt,pose,track,lowpower] [--extra] [--config FILE]``.
 """
 
 from __future__ import annotations
@@ -30,7 +34,13 @@ from typing import Any
 import numpy as np
 
 from emfall.config import load_config
-from emfall.eval.realistic import ACTIVITIES, CaseResult, RealisticCase, run_case
+from emfall.eval.realistic import (
+    ACTIVITIES,
+    ALL_ACTIVITIES,
+    CaseResult,
+    RealisticCase,
+    run_case,
+)
 
 HEIGHTS = (1.2, 1.7, 2.2)
 TILTS = (0.0, 8.0, 15.0)
@@ -40,6 +50,7 @@ VARIANTS: dict[str, tuple[str, str]] = {
     "3dpt": ("3dpt", "points"),
     "pose": ("pose", "points"),
     "track": ("3dpt", "track"),
+    "lowpower": ("lowpower", "points"),
 }
 QUICK_MOUNTS = ((1.2, 0.0, 0.055), (1.7, 8.0, 0.1), (2.2, 15.0, 0.055), (2.2, 8.0, 0.1))
 
@@ -71,6 +82,7 @@ def main() -> None:
     ap.add_argument("--variants", default="3dpt,pose,track", help="comma list of variants")
     ap.add_argument("--config", default=None, help="a TOML config to start from")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--extra", action="store_true", help="add the mid-stride fall (fall_walking)")
     ap.add_argument(
         "--keep-period",
         action="store_true",
@@ -92,12 +104,13 @@ def main() -> None:
             raise SystemExit(f"unknown variant {v!r}; expected one of {sorted(VARIANTS)}")
     mounts = QUICK_MOUNTS if args.quick else tuple(itertools.product(HEIGHTS, TILTS, PERIODS))
     reps = 1 if args.quick else args.reps
+    activities = ALL_ACTIVITIES if args.extra else ACTIVITIES
 
     t0 = time.perf_counter()
     results: list[CaseResult] = []
     variant_of: dict[int, str] = {}
     for (height, tilt, period), variant, act, rep in itertools.product(
-        mounts, variants, ACTIVITIES, range(reps)
+        mounts, variants, activities, range(reps)
     ):
         profile, source = VARIANTS[variant]
         case = RealisticCase(
@@ -121,7 +134,7 @@ def main() -> None:
         return {k: _rates(v) for k, v in sorted(groups.items())}
 
     by_activity: dict[str, dict[str, float]] = {}
-    for act in ACTIVITIES:
+    for act in activities:
         rs = [r for r in results if r.case.activity == act]
         rate = (
             sum(r.caught for r in rs) / len(rs)
@@ -132,7 +145,7 @@ def main() -> None:
         by_activity[act] = {"n": len(rs), key: round(rate, 3)}
     by_act_variant: dict[str, dict[str, float]] = {}
     for v in variants:
-        for act in ACTIVITIES:
+        for act in activities:
             rs = [r for r in results if variant_of[id(r)] == v and r.case.activity == act]
             if not rs:
                 continue
@@ -150,6 +163,7 @@ def main() -> None:
         "mounts": len(mounts),
         "reps": reps,
         "seed": args.seed,
+        "activities": list(activities),
         "period_set": not args.keep_period,
         "source_set": not args.keep_source,
         "recordings": len(results),

@@ -10,6 +10,8 @@ import pytest
 from emfall.config import load_config
 from emfall.eval.realistic import (
     ACTIVITIES,
+    ALL_ACTIVITIES,
+    EXTRA_FALLS,
     FALLS,
     RealisticCase,
     make_recording,
@@ -179,7 +181,38 @@ def test_scoring_counts_late_and_early_events_as_they_are() -> None:
 
 
 def test_every_activity_draws() -> None:
-    for act in ACTIVITIES:
+    for act in ALL_ACTIVITIES:
         rec = make_recording(RealisticCase(act, seed=0, frame_period_s=0.1))
         assert len(rec.frames) > 50
-        assert math.isnan(rec.t_impact_s) == (act not in FALLS)
+        assert math.isnan(rec.t_impact_s) == (act not in FALLS and act not in EXTRA_FALLS)
+
+
+def test_lowpower_profile_is_sparse_but_keeps_a_lying_person() -> None:
+    walk, lying = [], []
+    for seed in range(4):
+        rec = make_recording(RealisticCase("fall_fast", 1.7, 15.0, 0.1, "lowpower", seed=seed))
+        pts = _world_points(rec, rec.case)
+        for f, p in zip(rec.frames, pts, strict=True):
+            if f.timestamp_s < rec.t_impact_s - 3.0:
+                walk.append(p.shape[0])
+            elif f.timestamp_s > rec.t_impact_s + 4.0:
+                lying.append(p.shape[0])
+    walk_a, lying_a = np.array(walk), np.array(lying)
+    assert 1.0 < walk_a.mean() < 5.0  # 1-5 points a frame
+    assert 0.7 < lying_a.mean() < 3.0  # still there, unlike 3dpt's fading
+    assert (lying_a == 0).mean() < 0.45
+
+
+def test_walking_fall_has_no_standing_pause_and_stays_out_of_the_default_grid() -> None:
+    assert "fall_walking" in EXTRA_FALLS
+    assert "fall_walking" not in ACTIVITIES
+    assert ALL_ACTIVITIES[: len(ACTIVITIES)] == ACTIVITIES
+    for seed in range(3):
+        rec = make_recording(RealisticCase("fall_walking", 1.2, 0.0, 0.055, seed=seed))
+        assert rec.case.is_fall
+        t = np.array([f.timestamp_s for f in rec.frames])
+        before = rec.height_m[(t > rec.t_impact_s - 3.5) & (t < rec.t_impact_s - 2.0)]
+        # still at walking height (0.8 x standing, standing 1.35-1.70) up to the descent
+        assert before.size
+        assert before.max() < 0.8 * 1.70 + 0.01
+        assert rec.height_m[t > rec.t_impact_s + 1.0].max() < 0.5

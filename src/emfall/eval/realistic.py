@@ -61,6 +61,8 @@ from emfall.types import (
 
 __all__ = [
     "ACTIVITIES",
+    "ALL_ACTIVITIES",
+    "EXTRA_FALLS",
     "FALLS",
     "NEGATIVES",
     "CaseResult",
@@ -73,7 +75,7 @@ __all__ = [
 ]
 
 F64 = NDArray[np.float64]
-Profile = Literal["3dpt", "pose"]
+Profile = Literal["3dpt", "pose", "lowpower"]
 Source = Literal["points", "track"]
 
 #: Fall activities (10–90 % descent time range in s).
@@ -93,6 +95,10 @@ NEGATIVES: tuple[str, ...] = (
     "walk",
 )
 ACTIVITIES: tuple[str, ...] = (*FALLS, *NEGATIVES)
+#: Opt-in extra falls (kept out of :data:`ACTIVITIES` so the default grid stays as it was):
+#: a fall in mid-stride, with no standing pause before it.
+EXTRA_FALLS: dict[str, tuple[float, float]] = {"fall_walking": (0.6, 1.3)}
+ALL_ACTIVITIES: tuple[str, ...] = (*ACTIVITIES, *EXTRA_FALLS)
 
 #: An event confirmed this long before the impact is not a detection of it (s).
 EARLY_SLACK_S = 0.5
@@ -115,6 +121,16 @@ _RATES: dict[str, dict[str, tuple[float, float]]] = {
         "settle": (4.5, 0.01),
         "still": (4.4, 0.01),
     },
+    # An IWRL6432 in its low-power people-tracking configuration: 1-5 points a frame, but
+    # slow and still targets are kept as in the pose-and-fall firmware (no Doppler-bin cut).
+    "lowpower": {
+        "walk": (3.0, 0.08),
+        "stand": (2.2, 0.15),
+        "move": (2.5, 0.12),
+        "drop": (3.4, 0.08),
+        "settle": (1.8, 0.20),
+        "still": (1.4, 0.25),
+    },
 }
 
 
@@ -125,14 +141,15 @@ class RealisticCase:
     Attributes
     ----------
     activity
-        One of :data:`ACTIVITIES`.
+        One of :data:`ALL_ACTIVITIES` (:data:`ACTIVITIES` plus :data:`EXTRA_FALLS`).
     height_m, tilt_deg
         Radar mount height above the floor and down-tilt.
     frame_period_s
         Frame period (s).
     profile
-        ``"3dpt"`` (IWR6843 3D People Tracking, sparse) or ``"pose"`` (IWRL6432 pose-and-fall,
-        a lying person stays visible).
+        ``"3dpt"`` (IWR6843 3D People Tracking, sparse), ``"pose"`` (IWRL6432 pose-and-fall,
+        a lying person stays visible) or ``"lowpower"`` (IWRL6432 at 1-5 points a frame,
+        still people kept).
     source
         ``"points"`` (the point cloud, no radar tracks) or ``"track"`` (TLV 1010/1012 only).
     seed
@@ -152,7 +169,7 @@ class RealisticCase:
 
     @property
     def is_fall(self) -> bool:
-        return self.activity in FALLS
+        return self.activity in FALLS or self.activity in EXTRA_FALLS
 
     @property
     def name(self) -> str:
@@ -274,15 +291,15 @@ def _phase_of(
 
 def make_recording(case: RealisticCase) -> Recording:
     """Draw the frames of ``case`` (deterministic for the case)."""
-    if case.activity not in ACTIVITIES:
-        raise ValueError(f"unknown activity {case.activity!r}; expected one of {ACTIVITIES}")
+    if case.activity not in ALL_ACTIVITIES:
+        raise ValueError(f"unknown activity {case.activity!r}; expected one of {ALL_ACTIVITIES}")
     key = [
         case.seed,
-        ACTIVITIES.index(case.activity),
+        ALL_ACTIVITIES.index(case.activity),
         round(case.height_m * 100),
         round(case.tilt_deg * 10),
         round(case.frame_period_s * 1000),
-        0 if case.profile == "3dpt" else 1,
+        {"3dpt": 0, "pose": 1, "lowpower": 2}[case.profile],
     ]
     rng = np.random.default_rng(key)
     dt = case.frame_period_s
@@ -310,6 +327,8 @@ def make_recording(case: RealisticCase) -> Recording:
             start = spot * (6.0 / float(np.hypot(*start)))
     t_walk_end = walk_s
     t_act = t_walk_end + rng.uniform(1.5, 3.0)
+    if case.activity in EXTRA_FALLS:  # falling in mid-stride: no standing pause
+        t_act = t_walk_end
 
     segments: list[_Segment] = []
     fall_dir = rng.uniform(-math.pi, math.pi)
@@ -317,7 +336,7 @@ def make_recording(case: RealisticCase) -> Recording:
     t_impact = float("nan")
     lying_axis = None
     if case.is_fall:
-        lo, hi = FALLS[case.activity]
+        lo, hi = {**FALLS, **EXTRA_FALLS}[case.activity]
         t1090 = rng.uniform(lo, hi)
         dur = t1090 / 0.608  # smoothstep: 10-90 % takes 0.608 of the whole change
         segments.append(
