@@ -80,9 +80,18 @@ IN_VIEW_RANGE_M = (0.5, 6.5)
 # --------------------------------------------------------------------------- scenes
 
 
-def _walls(room: Any) -> np.ndarray:
+def _walls(room: Any, T_room_to_world: np.ndarray | None = None) -> np.ndarray:
+    """The room's four walls ``(4, 4)`` ``[ax, ay, bx, by]``, in the room frame or, given
+    ``T_room_to_world``, in the pipeline's world frame (a fixed radar's world is the floor
+    under its mount, not the room's corner: walls in the wrong frame put real people
+    "behind a wall", and the mirror rule then takes them for ghosts)."""
     lx, ly, _ = room.size_m
-    return np.array([[0, 0, lx, 0], [lx, 0, lx, ly], [lx, ly, 0, ly], [0, ly, 0, 0]], float)
+    w = np.array([[0, 0, lx, 0], [lx, 0, lx, ly], [lx, ly, 0, ly], [0, ly, 0, 0]], float)
+    if T_room_to_world is None:
+        return w
+    a = transform_points(T_room_to_world, np.column_stack([w[:, :2], np.zeros(4)]))
+    b = transform_points(T_room_to_world, np.column_stack([w[:, 2:], np.zeros(4)]))
+    return np.column_stack([a[:, :2], b[:, :2]])
 
 
 def build_scene(family: str, setting: str, seed: int, duration_s: float, n_people: int) -> Any:
@@ -218,14 +227,17 @@ def _run(scene: Any, setting: str, seed: int, walls: np.ndarray | None) -> list[
     from emfall.sim.scenes.scene import SceneSimulator
 
     cfg = EmfallConfig()
+    # the fixed radar's world is the floor under its mount: room-frame walls go through the
+    # platform's (constant) pose
+    T_fix_inv = invert_transform(scene.platform.T_WR()) if setting == "fixed" else None
+    if walls is not None and T_fix_inv is not None:
+        walls = _walls(scene.room, T_fix_inv)
     pipe = Pipeline.from_config(cfg, walls=walls)
     out: list[dict[str, Any]] = []
     sim = SceneSimulator(scene, seed=seed)
-    T_fix_inv = None
     for sf, odom, T_WS in sim.steps():
         if setting == "fixed":
-            if T_fix_inv is None:
-                T_fix_inv = invert_transform(sf.truth.robot.T_WR)
+            assert T_fix_inv is not None
             res = pipe.step(sf.frame, None)
             to_world = T_fix_inv  # truth (room frame) -> pipeline world (floor under mount)
         else:

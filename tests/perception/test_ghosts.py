@@ -9,6 +9,8 @@ from emfall.perception.ghosts import (
     mirror_ghost,
     mirror_point,
 )
+from emfall.perception.tracker import ClusterMeasurement, MultiTargetTracker, TrackerParams
+from emfall.types import POINT_DTYPE, readonly
 
 
 @pytest.mark.parametrize(
@@ -74,3 +76,34 @@ def test_mirror_across_a_wall() -> None:
     sensor = np.array([0.0, 0.0])
     assert mirror_ghost(np.array([4.1, 1.0]), np.array([2.0, 1.0]), wall, sensor, 0.5)
     assert not mirror_ghost(np.array([2.5, 1.0]), np.array([2.0, 1.0]), wall, sensor, 0.5)
+
+
+def _cluster(xy: tuple[float, float]) -> ClusterMeasurement:
+    return ClusterMeasurement(
+        centroid=np.array([xy[0], xy[1], 1.0]),
+        variance=np.full(3, 0.01),
+        doppler=0.0,
+        points=readonly(np.zeros(0, dtype=POINT_DTYPE)),
+        window_points=8,
+        window_snr_db=80.0,
+    )
+
+
+def test_mirror_rule_marks_an_image_but_never_a_latched_person() -> None:
+    wall = np.array([[3.0, -5.0, 3.0, 5.0]])  # the line x = 3
+    sensor = np.array([0.0, 0.0, 1.0])
+    trk = MultiTargetTracker(TrackerParams(), wall, 0.5)
+    real = trk._birth(_cluster((2.0, 1.0)), 0.0, sensor)
+    image = trk._birth(_cluster((4.1, 1.0)), 0.1, sensor)  # younger, beyond the wall
+    trk._tracks = [real, image]
+    trk.apply_mirror_rule(wall, sensor[:2], 0.5)
+    assert image.mirror_ghost
+    assert not real.mirror_ghost
+    # the same geometry with the younger track already a latched person: not a ghost
+    trk2 = MultiTargetTracker(TrackerParams(), wall, 0.5)
+    real2 = trk2._birth(_cluster((2.0, 1.0)), 0.0, sensor)
+    person = trk2._birth(_cluster((4.1, 1.0)), 0.1, sensor)
+    person.voter.latched = True
+    trk2._tracks = [real2, person]
+    trk2.apply_mirror_rule(wall, sensor[:2], 0.5)
+    assert not person.mirror_ghost

@@ -286,13 +286,16 @@ class MultiTargetTracker:
         """Mark tracks at the mirror image of a stronger track across a wall as ghosts.
 
         "Stronger" = older (an image appears after its real target). A marked track is never
-        human again.
+        human again. A track that has already latched the human verdict is never marked: the
+        rule runs from a track's first frame, so an image is caught long before it could
+        latch, while a latched person who comes to stand where an older track's image would
+        be is a map error (walls given in another frame, a wall a little off), not a ghost.
         """
         tracks = self._tracks
         if len(tracks) < 2:
             return
         for a in tracks:
-            if a.mirror_ghost:
+            if a.mirror_ghost or a.voter.latched:
                 continue
             for b in tracks:
                 if b is a or b.born_s >= a.born_s or b.mirror_ghost:
