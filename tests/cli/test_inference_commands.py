@@ -177,3 +177,27 @@ def test_default_config_loads_the_shipped_model() -> None:
     pipe = Pipeline.from_config(EmfallConfig())
     assert pipe.fall is not None
     assert set(pipe.fall.models) == {"points", "track"}
+
+
+def test_detect_times_a_3dpt_capture_with_the_configured_period(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A raw 3D People Tracking capture records no time (timeCpuCycles 0): ``detect`` must
+    time it with the config's ``radar.frame_period_s``, not 55 ms, or a 100 ms fall is
+    reported seconds too early."""
+    from emfall.eval.realistic import RealisticCase, make_recording
+    from emfall.io.ti import encode_frame
+
+    rec = make_recording(RealisticCase("fall_fast", 2.0, 15.0, 0.1, "3dpt", "points", seed=5))
+    capture = tmp_path / "capture.dat"
+    capture.write_bytes(b"".join(encode_frame(f, demo="3dpt") for f in rec.frames))
+    cfg = tmp_path / "my-radar.toml"
+    cfg.write_text(
+        "[radar]\nframe_period_s = 0.1\n"
+        "[radar.mount]\nheight_m = 2.0\nelevation_tilt_deg = 15.0\nx_m = 0.0\ny_m = 0.0\n"
+    )
+    assert main(["detect", str(capture), "--config", str(cfg), "--json"]) == 0
+    events = [json.loads(line) for line in capsys.readouterr().out.splitlines() if line]
+    falls = [e for e in events if e["kind"] == "fall"]
+    assert len(falls) == 1
+    assert rec.t_impact_s - 0.5 <= falls[0]["t_confirmed_s"] <= rec.t_impact_s + 5.0

@@ -41,8 +41,12 @@ def register(sub: Any) -> argparse.ArgumentParser:
     return p
 
 
-def frames_of(path: Path) -> Iterator[tuple[Any, Any]]:
-    """``(RadarFrame, RobotState | None)`` pairs of any supported file."""
+def frames_of(path: Path, default_period_s: float | None = None) -> Iterator[tuple[Any, Any]]:
+    """``(RadarFrame, RobotState | None)`` pairs of any supported file.
+
+    ``default_period_s`` times raw TI frames that carry no CPU-cycle time (3D People
+    Tracking): the config's ``radar.frame_period_s``.
+    """
     if path.suffix == ".npz" and (path.parent.parent / "manifest.json").is_file():
         from emfall.errors import DatasetError
         from emfall.eval.data import load_dataset
@@ -68,7 +72,7 @@ def frames_of(path: Path) -> Iterator[tuple[Any, Any]]:
 
         states = sorted(read_odometry(path), key=lambda s: s.timestamp_s)
     j = 0
-    for frame in open_source(path):
+    for frame in open_source(path, default_period_s=default_period_s):
         state = None
         if states:
             while j + 1 < len(states) and states[j + 1].timestamp_s <= frame.timestamp_s:
@@ -109,7 +113,8 @@ def run(args: argparse.Namespace) -> int:
                 break
     pipe = Pipeline.from_config(config)
     n_frames = n_events = 0
-    for frame, state in progress(frames_of(args.file), label="frames"):
+    frames = frames_of(args.file, config.radar.frame_period_s)
+    for frame, state in progress(frames, label="frames"):
         result = pipe.step(frame, state)
         n_frames += 1
         for ev in result.events:

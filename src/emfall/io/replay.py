@@ -76,6 +76,10 @@ class ReplaySource(Iterator[RadarFrame]):
     frame_period_s
         Raw TI captures only: the radar's frame period, for timestamps (see
         ``TI_CPU_CLOCK_HZ``). Other formats carry their own times.
+    default_period_s
+        Raw TI captures without ``frame_period_s``: the period of frames that carry no
+        CPU-cycle time (3D People Tracking), e.g. the config's ``radar.frame_period_s``;
+        ``None``: ``DEFAULT_TI_FRAME_PERIOD_S`` (55 ms).
 
     Attributes
     ----------
@@ -100,11 +104,22 @@ class ReplaySource(Iterator[RadarFrame]):
     #: at 18 fps); bigger steps are jumps.
     MAX_FRAME_STEP = 100_000
 
-    def __init__(self, path: str | Path, *, frame_period_s: float | None = None) -> None:
-        if frame_period_s is not None and not frame_period_s > 0:
-            raise ValueError(f"frame_period_s must be > 0; got {frame_period_s}")
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        frame_period_s: float | None = None,
+        default_period_s: float | None = None,
+    ) -> None:
+        for name, value in (
+            ("frame_period_s", frame_period_s),
+            ("default_period_s", default_period_s),
+        ):
+            if value is not None and not value > 0:
+                raise ValueError(f"{name} must be > 0; got {value}")
         self.path = Path(path)
         self.frame_period_s = frame_period_s
+        self.default_period_s = default_period_s
         self.format: SourceFormat = detect_format(self.path)
         self.bytes_total = 0
         self.bytes_dropped = 0
@@ -140,7 +155,7 @@ class ReplaySource(Iterator[RadarFrame]):
 
     def _iter_ti_uart(self) -> Iterator[RadarFrame]:
         stream = FrameStream(clock=zero_clock)
-        timing = CaptureClock(self.frame_period_s)
+        timing = CaptureClock(self.frame_period_s, self.default_period_s)
         with open_recording(self.path) as f:
             while chunk := f.read(_CHUNK_BYTES):
                 self.bytes_total += len(chunk)
@@ -217,7 +232,11 @@ class ReplaySource(Iterator[RadarFrame]):
 
 
 def open_source(
-    path: str | Path, *, speed: float | None = None, frame_period_s: float | None = None
+    path: str | Path,
+    *,
+    speed: float | None = None,
+    frame_period_s: float | None = None,
+    default_period_s: float | None = None,
 ) -> Iterator[RadarFrame]:
     """Frames of the recording at ``path`` (MCAP, raw TI capture or gtrack vectors).
 
@@ -228,8 +247,9 @@ def open_source(
     speed
         ``None`` (default): as fast as possible. Otherwise replay at ``speed`` × the
         recorded rate, sleeping between frames (``paced``).
-    frame_period_s
-        Raw TI captures only: the frame period used for timestamps (see ``ReplaySource``).
+    frame_period_s, default_period_s
+        Raw TI captures only: the frame period used for timestamps, and the one for frames
+        without CPU-cycle time when ``frame_period_s`` is not given (see ``ReplaySource``).
 
     Returns
     -------
@@ -242,7 +262,7 @@ def open_source(
     FileFormatError
         Missing, unreadable, unknown or structurally broken file (one line).
     """
-    source = ReplaySource(path, frame_period_s=frame_period_s)
+    source = ReplaySource(path, frame_period_s=frame_period_s, default_period_s=default_period_s)
     return source if speed is None else paced(source, speed)
 
 

@@ -155,12 +155,14 @@ class CaptureClock:
     With an explicit frame period, frame k is at ``period × (frame-number steps)``. Without,
     out-of-box frames use the header's ``timeCpuCycles`` at ``TI_CPU_CLOCK_HZ`` (the 200 MHz
     MSS clock; the counter wraps every 21.5 s, so steps are taken modulo 2**32), and frames
-    without it (3D People Tracking sends 0) ``DEFAULT_TI_FRAME_PERIOD_S`` per frame step.
-    The first frame is at 0 s.
+    without it (3D People Tracking sends 0) ``default_period_s`` per frame step
+    (``DEFAULT_TI_FRAME_PERIOD_S`` when ``None``; a config's ``radar.frame_period_s``). The
+    first frame is at 0 s.
     """
 
-    def __init__(self, frame_period_s: float | None) -> None:
+    def __init__(self, frame_period_s: float | None, default_period_s: float | None = None) -> None:
         self._period = frame_period_s
+        self._default = default_period_s or DEFAULT_TI_FRAME_PERIOD_S
         self._t = 0.0
         self._last_number: int | None = None
         self._last_cycles = 0
@@ -173,7 +175,7 @@ class CaptureClock:
             if self._period is None and cycles and self._last_cycles:
                 self._t += ((cycles - self._last_cycles) & 0xFFFFFFFF) / TI_CPU_CLOCK_HZ
             else:
-                self._t += step * (self._period or DEFAULT_TI_FRAME_PERIOD_S)
+                self._t += step * (self._period or self._default)
         self._last_number = frame.frame_number
         self._last_cycles = cycles
         return replace(frame, timestamp_s=self._t, frame_period_s=self._period)

@@ -191,11 +191,20 @@ class ReplayFrameSource:
 
     kind = "replay"
 
-    def __init__(self, path: Path, *, speed: float, duration_s: float = 0.0) -> None:
+    def __init__(
+        self,
+        path: Path,
+        *,
+        speed: float,
+        duration_s: float = 0.0,
+        default_period_s: float | None = None,
+    ) -> None:
         from emfall.io.replay import ReplaySource
 
         self.path = path
-        self._replay = ReplaySource(path)  # FileFormatError on a bad file, before any work
+        # FileFormatError on a bad file, before any work; raw 3D People Tracking captures are
+        # timed with the config's frame period
+        self._replay = ReplaySource(path, default_period_s=default_period_s)
         self.duration_s = duration_s
         self._stop = threading.Event()
         self._pacer = _Pacer(speed, self._stop)
@@ -311,7 +320,12 @@ def open_source(
     if kind == "replay":
         if not rest:
             raise ConfigError("source replay: needs a file, e.g. replay:run.mcap")
-        return ReplayFrameSource(Path(rest), speed=speed, duration_s=duration_s)
+        return ReplayFrameSource(
+            Path(rest),
+            speed=speed,
+            duration_s=duration_s,
+            default_period_s=config.radar.frame_period_s,
+        )
     if kind == "serial":
         return SerialFrameSource(rest, config, cfg=ti_cfg, duration_s=duration_s)
     raise ConfigError(f"source {spec!r}: expected serial:/dev/ttyUSB0, sim:S5 or replay:FILE")
