@@ -615,8 +615,32 @@ class MlpConfig:
     threshold: float = 0.5
     #: Weights file (safetensors) for the points mode; empty = the model shipped in the package.
     model_path: str = ""
+    #: Input normalisation of newly trained models: "standing" divides the height features
+    #: by the track's standing height ([inference.rule] standing_window_s, standing_min_m);
+    #: "none" reads them raw. A model file carries its own.
+    normalise: Literal["none", "standing"] = "standing"
+    #: Altered copies of every training track (emfall.eval.training): 0 = none.
+    augment_copies: int = 3
+    #: Height scale drawn from [augment_scale_min, augment_scale_max] per copy.
+    augment_scale_min: float = 0.8
+    augment_scale_max: float = 1.3
+    #: Height offset drawn from [-augment_offset_m, augment_offset_m] per copy (m).
+    augment_offset_m: float = 0.15
+    #: Each point kept with a probability drawn from [augment_keep_min, 1] per copy.
+    augment_keep_min: float = 0.25
+    #: A share of frames drawn from [0, augment_empty_max] emptied per copy.
+    augment_empty_max: float = 0.5
+    #: Probability that a copy of a recording with frames under 80 ms keeps every other frame.
+    augment_stride_share: float = 0.5
 
     def __post_init__(self) -> None:
+        _in_range("augment_copies", self.augment_copies, 0, 100)
+        _in_range("augment_scale_min", self.augment_scale_min, 0.1, 10.0)
+        _in_range("augment_scale_max", self.augment_scale_max, self.augment_scale_min, 10.0)
+        _in_range("augment_offset_m", self.augment_offset_m, 0.0, 2.0)
+        _in_range("augment_keep_min", self.augment_keep_min, 0.0, 1.0)
+        _in_range("augment_empty_max", self.augment_empty_max, 0.0, 1.0)
+        _in_range("augment_stride_share", self.augment_stride_share, 0.0, 1.0)
         _in_range("depth", self.depth, 2, 4)
         _in_range("hidden", self.hidden, 2, 1024)
         _in_range("learning_rate", self.learning_rate, 1e-6, 1.0)

@@ -95,7 +95,9 @@ def run(args: argparse.Namespace) -> int:
     rows = training_rows(train, inf, "points")
     print(
         f"{len(train)} training and {len(val)} validation sequences; "
-        f"{rows.X.shape[0]} rows, {int(rows.y.sum())} drop-phase positives"
+        f"{rows.X.shape[0]} rows, {int(rows.y.sum())} drop-phase positives "
+        f"(x{inf.mlp.augment_copies + 1} with the augmented copies; "
+        f"input normalisation {inf.mlp.normalise!r})"
     )
     models = train_models(
         train,

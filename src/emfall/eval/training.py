@@ -5,29 +5,51 @@ sequences; negatives: every frame of every followed track in non-fall sequences.
 frames of fall sequences are not used (the paper's labelling). Features come from the tracks
 perception produced (``tracks.pipeline_tracks``), computed exactly as the online detector
 computes them: a track is followed from its first human, non-tentative frame on.
+
+Each row carries the track's standing height at that frame (``features.standing_series``),
+by which a ``normalise="standing"`` model divides the height columns.
+
+Augmentation (training rows only, ``[inference.mlp] augment_copies`` > 0): every followed
+track also enters as ``augment_copies`` altered copies, each seeded from the model seed, the
+sequence and the track, so that the model meets what varies between radars and not only
+what the simulator drew:
+
+- heights scaled by ``U(augment_scale_min, augment_scale_max)`` and shifted by
+  ``U(-augment_offset_m, augment_offset_m)`` (a radar's height bias, its mount and tilt
+  error, a taller or shorter person), points and centre alike;
+- each point kept with probability ``U(augment_keep_min, 1)`` and a share
+  ``U(0, augment_empty_max)`` of the frames emptied (sparse 1-5 point clouds, the empty
+  frames of 3D People Tracking after a fall);
+- with probability ``augment_stride_share``, a recording of frames shorter than 80 ms keeps
+  every other frame only (55 ms -> 110 ms, the 100 ms profiles).
+
+The features are recomputed on each copy exactly as the online detector would compute them.
 """
 
 from __future__ import annotations
 
+import zlib
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from emfall.config import InferenceConfig
+from emfall.config import InferenceConfig, MlpConfig
 from emfall.eval.tracks import SequenceTracks
 from emfall.inference.features import (
     POINT_COLUMNS,
     TRACK_COLUMNS,
     FeatureMode,
+    TrackSeries,
     extract_features,
     series_from_tracks,
+    standing_series,
 )
 from emfall.inference.mlp import DropMLP
 from emfall.types import Track
 
-__all__ = ["TrainingRows", "followed_tracks", "train_models", "training_rows"]
+__all__ = ["TrainingRows", "augment_series", "followed_tracks", "train_models", "training_rows"]
 
 ProgressFn = Callable[[Iterable[int], int], Iterable[int]]
 
@@ -55,10 +77,46 @@ def _mode_of(tracks: Sequence[Track]) -> FeatureMode:
 
 @dataclass(frozen=True, slots=True, eq=False)
 class TrainingRows:
-    """Feature rows ``X`` ``(N, 6)`` and drop labels ``y`` ``(N,)``."""
+    """Feature rows ``X`` ``(N, 6)``, drop labels ``y`` ``(N,)`` and each row's standing
+    height ``standing`` ``(N,)`` (m)."""
 
     X: NDArray[np.float64]
     y: NDArray[np.bool_]
+    standing: NDArray[np.float64]
+
+
+def augment_series(
+    series: TrackSeries, rng: np.random.Generator, mlp: MlpConfig
+) -> tuple[TrackSeries, NDArray[np.intp]]:
+    """One altered copy of a track's life (module docstring) and the indices of the original
+    frames it keeps."""
+    t = series.t
+    n = t.shape[0]
+    frames = np.arange(n)
+    stride = rng.random() < mlp.augment_stride_share
+    phase = int(rng.integers(2))
+    if stride and n > 2 and float(np.median(np.diff(t))) < 0.08:
+        frames = frames[phase::2]
+    counts = np.diff(series.offsets)[frames]
+    starts = series.offsets[frames]
+    take = np.repeat(starts - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts) + np.arange(
+        int(counts.sum())
+    )
+    xyz = series.xyz[take].copy()
+    centre = series.centre[frames].copy()
+    scale = rng.uniform(mlp.augment_scale_min, mlp.augment_scale_max)
+    offset = rng.uniform(-mlp.augment_offset_m, mlp.augment_offset_m)
+    xyz[:, 2] = xyz[:, 2] * scale + offset
+    centre[:, 2] = centre[:, 2] * scale + offset
+    keep_p = rng.uniform(mlp.augment_keep_min, 1.0)
+    empty_share = rng.uniform(0.0, mlp.augment_empty_max)
+    frame_of = np.repeat(np.arange(frames.shape[0]), counts)
+    emptied = rng.random(frames.shape[0]) < empty_share
+    keep = (rng.random(xyz.shape[0]) < keep_p) & ~emptied[frame_of]
+    new_counts = np.bincount(frame_of[keep], minlength=frames.shape[0]).astype(np.int64)
+    offsets = np.zeros(frames.shape[0] + 1, dtype=np.int64)
+    np.cumsum(new_counts, out=offsets[1:])
+    return TrackSeries(t[frames].copy(), centre, offsets, xyz[keep]), frames
 
 
 def training_rows(
@@ -67,27 +125,48 @@ def training_rows(
     mode: FeatureMode,
     *,
     radius_m: float = 1.0,
+    augment: bool = False,
 ) -> TrainingRows:
-    """The labelled rows of ``datas`` in feature ``mode`` (``points`` or ``track``)."""
+    """The labelled rows of ``datas`` in feature ``mode`` (``points`` or ``track``); with
+    ``augment``, also ``[inference.mlp] augment_copies`` altered copies of every track."""
     xs: list[NDArray[np.float64]] = []
     ys: list[NDArray[np.bool_]] = []
+    ss: list[NDArray[np.float64]] = []
+    rule, mlp = config.rule, config.mlp
+    copies = mlp.augment_copies if augment else 0
     for data in datas:
-        for idx, trs in followed_tracks(data).values():
+        for tid, (idx, trs) in followed_tracks(data).items():
             if mode == "points" and _mode_of(trs) == "track":
                 continue
-            feats, _age = extract_features(series_from_tracks(trs, mode), config.features)
             if data.info.is_fall:
                 centre = np.array([tr.state[:2] for tr in trs]).reshape(-1, 2)
                 near = np.hypot(*(centre - data.subject_xy[idx]).T) <= radius_m
-                keep = data.drop[idx] & near
-                xs.append(feats[keep])
-                ys.append(np.ones(int(np.count_nonzero(keep)), dtype=bool))
+                label: NDArray[np.bool_] | None = data.drop[idx] & near
             else:
-                xs.append(feats)
-                ys.append(np.zeros(feats.shape[0], dtype=bool))
+                label = None
+            base = series_from_tracks(trs, mode)
+            rng = np.random.default_rng([mlp.seed, zlib.crc32(data.info.seq_id.encode()), tid])
+            for copy in range(copies + 1):
+                if copy == 0:
+                    series, frames = base, np.arange(base.t.shape[0])
+                else:
+                    series, frames = augment_series(base, rng, mlp)
+                feats, age = extract_features(series, config.features)
+                standing = standing_series(
+                    series.t, feats[:, 0], age == 0.0, rule.standing_window_s, rule.standing_min_m
+                )
+                if label is not None:
+                    keep = label[frames]
+                    xs.append(feats[keep])
+                    ss.append(standing[keep])
+                    ys.append(np.ones(int(np.count_nonzero(keep)), dtype=bool))
+                else:
+                    xs.append(feats)
+                    ss.append(standing)
+                    ys.append(np.zeros(feats.shape[0], dtype=bool))
     if not xs:
-        return TrainingRows(np.zeros((0, 6)), np.zeros(0, dtype=bool))
-    return TrainingRows(np.concatenate(xs), np.concatenate(ys))
+        return TrainingRows(np.zeros((0, 6)), np.zeros(0, dtype=bool), np.zeros(0))
+    return TrainingRows(np.concatenate(xs), np.concatenate(ys), np.concatenate(ss))
 
 
 def train_models(
@@ -102,7 +181,7 @@ def train_models(
     mlp = config.mlp
     out: dict[str, DropMLP] = {}
     for mode in modes:
-        rows = training_rows(train, config, mode)
+        rows = training_rows(train, config, mode, augment=True)
         vrows = training_rows(val, config, mode) if val else None
         model = DropMLP(
             depth=mlp.depth,
@@ -112,12 +191,17 @@ def train_models(
             epochs=mlp.epochs,
             seed=mlp.seed,
             columns=POINT_COLUMNS if mode == "points" else TRACK_COLUMNS,
+            normalise=mlp.normalise,
+            standing_window_s=config.rule.standing_window_s,
+            standing_min_m=config.rule.standing_min_m,
         )
         model.fit(
             rows.X,
             rows.y,
             X_val=vrows.X if vrows is not None else None,
             y_val=vrows.y if vrows is not None else None,
+            standing_m=rows.standing,
+            standing_val_m=vrows.standing if vrows is not None else None,
             progress=progress,
         )
         out[mode] = model

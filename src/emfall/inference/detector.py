@@ -164,6 +164,9 @@ class FallDetector:
         self._fallen: list[_Fallen] = []
         rule = config.rule
         self._keep_s = rule.pre_window_s + rule.episode_gap_s + rule.verification_s + 1.0
+        windows = [rule.standing_window_s]
+        windows += [m.standing_window_s for m in models.values() if m.normalised]
+        self._heights_keep_s = max(windows) + self._keep_s
         self._threshold = config.mlp.threshold
         #: Every judged candidate: ``(track_id, t_f, score, fall, stage values)``.
         self.judged: list[tuple[int, float, float, bool, StageValues]] = []
@@ -238,8 +241,20 @@ class FallDetector:
 
     def _observe(self, st: _TrackState, tr: Track, t: float) -> None:
         f = st.features.update(tr)
+        self._record_height(st, t)
         model = self.models[st.mode]
-        p = model.predict_one(f)
+        rule = self.config.rule
+        rule_standing = self._standing(st, t, rule.standing_window_s, rule.standing_min_m)
+        if not model.normalised:
+            p = model.predict_one(f)
+        elif (model.standing_window_s, model.standing_min_m) == (
+            rule.standing_window_s,
+            rule.standing_min_m,
+        ):
+            p = model.predict_one(f, rule_standing)
+        else:
+            standing = self._standing(st, t, model.standing_window_s, model.standing_min_m)
+            p = model.predict_one(f, standing)
         st.probability = p
         if p > self.max_probability:
             self.max_probability = p
@@ -260,7 +275,6 @@ class FallDetector:
                 st.points_z.append((t, np.asarray(tr.points["z"], dtype=np.float64)))
         elif tr.time_since_update_s == 0.0:
             st.points_z.append((t, np.array([float(tr.state[2])])))
-        self._record_height(st, t)
         self._trim(st, t)
         st.position = np.asarray(tr.state[:3], dtype=np.float64)
         fallen = self._fallen_of(tr.track_id)
@@ -283,9 +297,8 @@ class FallDetector:
             else:
                 fallen.up_since = None
             return
-        rule = self.config.rule
         d = p >= self._threshold if rule.use_drop else float(f[1]) < -rule.tau_dh_m
-        drop_m = self._physical_drop(st, t) if rule.physical_drop else 0.0
+        drop_m = self._physical_drop(st, t, rule_standing) if rule.physical_drop else 0.0
         # only the frame where the condition starts counts: the trailing 1.5 s in which it
         # still holds must not stretch the episode (and t_f) past the descent
         physical = drop_m > 0.0 and not st.phys_prev
@@ -314,28 +327,33 @@ class FallDetector:
         hs = st.heights
         hs.append((t, h_now, st.features.height_age_s == 0.0))
         # the standing height before a candidate's episode is read at its judgement
-        keep = self.config.rule.standing_window_s + self._keep_s
-        while hs and hs[0][0] < t - keep:
+        while hs and hs[0][0] < t - self._heights_keep_s:
             hs.popleft()
 
-    def _physical_drop(self, st: _TrackState, t: float) -> float:
+    @staticmethod
+    def _standing(st: _TrackState, t: float, window_s: float, floor_m: float) -> float:
+        """The track's standing height now (``features.standing_series`` online): the 90th
+        percentile of ``h_avg`` over the frames with points in ``[t - window_s, t]``, at
+        least ``floor_m``."""
+        since = t - window_s
+        vals = [h for (tt, h, fr) in st.heights if fr and tt >= since]
+        if not vals:
+            return floor_m
+        return max(float(np.percentile(vals, 90.0)), floor_m)
+
+    def _physical_drop(self, st: _TrackState, t: float, ref: float) -> float:
         """The drop (m) when ``h_avg`` (frames with points only) fell by
         ``physical_drop_fraction`` of the standing height within ``physical_drop_window_s``
         and now lies below ``physical_low_fraction`` of it; 0 otherwise."""
         rule = self.config.rule
         fresh = st.features.height_age_s == 0.0
         h_now = st.features.h_avg
-        if h_now != h_now or not st.heights or st.heights[-1][0] != t:
-            return 0.0
-        hs = [r for r in st.heights if r[0] >= t - rule.standing_window_s]
-        standing = [h for (_t, h, fr) in hs if fr]
-        ref = max(float(np.percentile(standing, 90.0)) if standing else 0.0, rule.standing_min_m)
-        if not fresh:
+        if h_now != h_now or not st.heights or st.heights[-1][0] != t or not fresh:
             return 0.0
         # The descent must be seen: both ends are frames with points. A jump of h_avg across
         # a silence (a still sitter who vanished, then one low ghost point) is no descent.
         since = t - rule.physical_drop_window_s
-        recent = max(h for (tt, h, fr) in hs if tt >= since and fr)
+        recent = max(h for (tt, h, fr) in st.heights if tt >= since and fr)
         drop = recent - h_now
         if drop >= rule.physical_drop_fraction * ref and h_now <= rule.physical_low_fraction * ref:
             return drop

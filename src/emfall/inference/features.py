@@ -64,6 +64,7 @@ __all__ = [
     "TrackSeries",
     "extract_features",
     "series_from_tracks",
+    "standing_series",
 ]
 
 F64 = NDArray[np.float64]
@@ -216,6 +217,29 @@ def extract_features(series: TrackSeries, config: FeatureConfig) -> tuple[F64, F
     age = np.where(last_pt >= 0, t - t[np.maximum(last_pt, 0)], t - t[0])
     feats = np.stack([h_avg, dh, dz, w_xy, n_pt, l_z], axis=1)
     return feats, age
+
+
+def standing_series(
+    t: F64, h_avg: F64, fresh: NDArray[np.bool_], window_s: float, floor_m: float
+) -> F64:
+    """The track's standing height at every frame (the drop detector's normaliser).
+
+    ``s(t_i)`` = the 90th percentile of ``h_avg`` over the frames with points (``fresh``) in
+    ``[t_i - window_s, t_i]``, at least ``floor_m`` (``floor_m`` when there is none). The
+    online detector computes the same numbers frame by frame from its height history.
+    """
+    n = t.shape[0]
+    out = np.full(n, float(floor_m))
+    idx = np.flatnonzero(fresh)
+    if not idx.size:
+        return out
+    tf, hf = t[idx], h_avg[idx]
+    lo = np.searchsorted(tf, t - window_s, side="left")
+    hi = np.searchsorted(tf, t, side="right")
+    for i in range(n):
+        if hi[i] > lo[i]:
+            out[i] = max(float(np.percentile(hf[lo[i] : hi[i]], 90.0)), floor_m)
+    return out
 
 
 _INF = math.inf

@@ -7,6 +7,16 @@ cross-entropy (eq. 7), ``w+`` and ``w-`` from the class frequencies
 never import torch. Weights are saved as safetensors (tensors plus a JSON header, nothing
 executable); inputs are standardised with the training set's mean and scale, stored alongside.
 
+Input normalisation (``normalise="standing"``): the height columns (``h_avg``, ``Δh``, ``Δz``,
+``ℓ_z``; ``HEIGHT_COLUMNS``) are divided by the track's own standing height (``features.
+standing_series``: 90th percentile of ``h_avg`` over the last ``standing_window_s`` of frames
+with points, at least ``standing_min_m``) before the model sees them, so a person reads about
+1 upright and about 0.15-0.3 on the floor whatever the radar's height bias, mount and tilt
+(real 3D People Tracking clouds read an upright person 1.3-1.7 m, the simulator about 1 m).
+``w_xy`` (a body width) and ``n_pt`` (already a rate) stay as they are. The normalisation and
+its two parameters are stored in the file, so the online detector applies what the model was
+trained with. ``normalise="none"``: raw rows (models trained before the normalisation).
+
 Determinism: the seed fixes the initial weights and the batch order; training runs on one
 thread with deterministic kernels, so the same data and seed give byte-identical files.
 """
@@ -24,9 +34,20 @@ from numpy.typing import NDArray
 
 from emfall.errors import FileFormatError
 
-__all__ = ["DropMLP", "class_weights", "load_models", "save_models"]
+__all__ = [
+    "HEIGHT_COLUMNS",
+    "NORMALISATIONS",
+    "DropMLP",
+    "class_weights",
+    "load_models",
+    "save_models",
+]
 
 F64 = NDArray[np.float64]
+#: Columns of a full feature row that are heights (m): divided by the standing height.
+HEIGHT_COLUMNS: tuple[int, ...] = (0, 1, 2, 5)
+#: Input normalisations a model can be trained with.
+NORMALISATIONS: tuple[str, ...] = ("none", "standing")
 ProgressFn = Callable[[Iterable[int], int], Iterable[int]]
 
 
@@ -63,6 +84,11 @@ class DropMLP:
         Seed of the initialisation and the batch order.
     columns
         Which columns of a full feature row (``features.FEATURE_NAMES``) the model reads.
+    normalise
+        ``"standing"``: height columns divided by the track's standing height (module
+        docstring); ``"none"``: raw rows.
+    standing_window_s, standing_min_m
+        Window and floor of that standing height (``features.standing_series``).
 
     Attributes (after ``fit`` or ``load``)
     ----------
@@ -86,6 +112,9 @@ class DropMLP:
         epochs: int = 20,
         seed: int = 0,
         columns: tuple[int, ...] = (0, 1, 2, 3, 4, 5),
+        normalise: str = "none",
+        standing_window_s: float = 10.0,
+        standing_min_m: float = 1.0,
     ) -> None:
         self.depth = depth
         self.hidden = hidden
@@ -94,6 +123,9 @@ class DropMLP:
         self.epochs = epochs
         self.seed = seed
         self.columns = tuple(columns)
+        self.normalise = normalise
+        self.standing_window_s = float(standing_window_s)
+        self.standing_min_m = float(standing_min_m)
         self.layers_: list[tuple[NDArray[np.float32], NDArray[np.float32]]] = []
         self.mean_ = np.zeros(len(self.columns))
         self.scale_ = np.ones(len(self.columns))
@@ -102,10 +134,39 @@ class DropMLP:
         self._fast: list[tuple[F64, F64]] = []
         self._cols = np.asarray(self.columns, dtype=np.intp)
         self._all_columns = self.columns == tuple(range(6))
+        self._height_mask = np.zeros(6)
+        self._height_mask[list(HEIGHT_COLUMNS)] = 1.0
+
+    @property
+    def normalised(self) -> bool:
+        """Whether the model reads standing-height-normalised rows."""
+        return self.normalise == "standing"
+
+    def inputs(self, X: F64, standing_m: F64 | float | None = None) -> F64:
+        """Full feature rows ``X`` ``(N, 6)`` as the model reads them: the height columns
+        divided by ``standing_m`` (``(N,)`` or a scalar) when the model is normalised."""
+        Xa = np.array(X, dtype=np.float64)
+        if not self.normalised:
+            return Xa
+        if standing_m is None:
+            raise ValueError("this DropMLP reads standing-normalised rows: give standing_m")
+        s = np.asarray(standing_m, dtype=np.float64)
+        if np.any(~(s > 0.0)):
+            raise ValueError("standing_m must be > 0")
+        inv = 1.0 / s
+        mask = self._height_mask
+        mult = 1.0 + mask * (float(inv) - 1.0) if s.ndim == 0 else 1.0 + mask * (inv[:, None] - 1.0)
+        out: F64 = Xa * mult
+        return out
 
     # ------------------------------------------------------------------ training
 
     def _check_params(self) -> None:
+        if self.normalise not in NORMALISATIONS:
+            raise ValueError(
+                f"The 'normalise' parameter must be one of {NORMALISATIONS}. "
+                f"Got {self.normalise!r} instead."
+            )
         if self.depth not in (2, 3, 4):
             raise ValueError(f"The 'depth' parameter must be 2, 3 or 4. Got {self.depth} instead.")
         for name in ("hidden", "batch_size", "epochs"):
@@ -125,11 +186,16 @@ class DropMLP:
         *,
         X_val: F64 | None = None,
         y_val: NDArray[np.bool_] | None = None,
+        standing_m: F64 | None = None,
+        standing_val_m: F64 | None = None,
         progress: ProgressFn | None = None,
     ) -> DropMLP:
-        """Train on full feature rows ``X`` ``(N, 6)`` with drop labels ``y`` ``(N,)``."""
+        """Train on full feature rows ``X`` ``(N, 6)`` with drop labels ``y`` ``(N,)``
+        (``standing_m`` ``(N,)``: each row's standing height, needed when normalised)."""
         self._check_params()
-        X = np.asarray(X, dtype=np.float64)
+        X = self.inputs(X, standing_m)
+        if X_val is not None:
+            X_val = self.inputs(X_val, standing_val_m)
         y = np.asarray(y, dtype=bool)
         if X.ndim != 2 or X.shape[0] != y.shape[0]:
             raise ValueError(f"X must be (N, F) with N = len(y) = {y.shape[0]}; got {X.shape}")
@@ -225,11 +291,11 @@ class DropMLP:
         self._cols = np.asarray(self.columns, dtype=np.intp)
         self._all_columns = self.columns == tuple(range(6))
 
-    def decision_function(self, X: F64) -> F64:
+    def decision_function(self, X: F64, standing_m: F64 | float | None = None) -> F64:
         """Logits for full feature rows ``X`` ``(N, 6)`` (or one row ``(6,)``)."""
         if not self._fast:
             raise ValueError("this DropMLP is not fitted; call fit or load first")
-        Xa = np.asarray(X, dtype=np.float64)
+        Xa = self.inputs(X, standing_m)
         h = Xa[..., list(self.columns)]
         last = len(self._fast) - 1
         for i, (Wt, b) in enumerate(self._fast):
@@ -239,14 +305,18 @@ class DropMLP:
         out: F64 = h[..., 0]
         return out
 
-    def predict_proba(self, X: F64) -> F64:
-        """P(drop) for feature rows ``X`` ``(N, 6)`` → ``(N,)`` (a 0-d array for one row)."""
-        z = np.clip(self.decision_function(X), -60.0, 60.0)
+    def predict_proba(self, X: F64, standing_m: F64 | float | None = None) -> F64:
+        """P(drop) for feature rows ``X`` ``(N, 6)`` → ``(N,)`` (a 0-d array for one row);
+        ``standing_m`` (``(N,)`` or a scalar) for a normalised model."""
+        z = np.clip(self.decision_function(X, standing_m), -60.0, 60.0)
         out: F64 = 1.0 / (1.0 + np.exp(-z))
         return out
 
-    def predict_one(self, row: F64) -> float:
-        """P(drop) for one ``(6,)`` row, the online loop's fast path."""
+    def predict_one(self, row: F64, standing_m: float = 1.0) -> float:
+        """P(drop) for one ``(6,)`` row, the online loop's fast path (``standing_m``: the
+        track's standing height, read by a normalised model only)."""
+        if self.normalise == "standing" and standing_m != 1.0:
+            row = row * (1.0 + self._height_mask * (1.0 / standing_m - 1.0))
         h = row if self._all_columns else row[self._cols]
         last = len(self._fast) - 1
         for i, (Wt, b) in enumerate(self._fast):
@@ -280,6 +350,9 @@ class DropMLP:
             "epochs": self.epochs,
             "seed": self.seed,
             "columns": list(self.columns),
+            "normalise": self.normalise,
+            "standing_window_s": self.standing_window_s,
+            "standing_min_m": self.standing_min_m,
             "class_weights": list(self.class_weights_),
             "history": self.history_,
         }
@@ -297,7 +370,12 @@ class DropMLP:
             epochs=int(info["epochs"]),
             seed=int(info["seed"]),
             columns=tuple(int(c) for c in info["columns"]),
+            normalise=str(info.get("normalise", "none")),
+            standing_window_s=float(info.get("standing_window_s", 10.0)),
+            standing_min_m=float(info.get("standing_min_m", 1.0)),
         )
+        if model.normalise not in NORMALISATIONS:
+            raise ValueError(f"normalise {model.normalise!r}")
         model.mean_ = np.asarray(tensors[f"{prefix}.mean"], dtype=np.float64)
         model.scale_ = np.asarray(tensors[f"{prefix}.scale"], dtype=np.float64)
         model.layers_ = [

@@ -1,0 +1,138 @@
+"""The drop detector's radar-invariant input: standing-height normalisation and training-time
+augmentation (emfall.inference.mlp, emfall.inference.features.standing_series,
+emfall.eval.training.augment_series)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from synthetic import fall_profile, person_tracks, rule_model
+
+from emfall.config import FeatureConfig, InferenceConfig, MlpConfig
+from emfall.eval.training import augment_series
+from emfall.inference.detector import FallDetector
+from emfall.inference.features import (
+    extract_features,
+    series_from_tracks,
+    standing_series,
+)
+from emfall.inference.mlp import DropMLP, load_models, save_models
+from emfall.types import Track
+
+
+def _scaled(frames: list[tuple[float, tuple[Track, ...]]], s: float):
+    """The same recording with every height (points and centre) multiplied by ``s``."""
+    out = []
+    for t, trs in frames:
+        new = []
+        for tr in trs:
+            pts = tr.points.copy()
+            pts["z"] = pts["z"] * s
+            state = tr.state.copy()
+            state[2] *= s
+            new.append(dataclasses.replace(tr, points=pts, state=state))
+        out.append((t, tuple(new)))
+    return out
+
+
+def _trained(normalise: str) -> DropMLP:
+    """A hand-set model (``synthetic.rule_model``) reading raw or normalised rows."""
+    m = rule_model()
+    m.normalise = normalise
+    return m
+
+
+def _probabilities(model: DropMLP, frames) -> np.ndarray:
+    det = FallDetector(InferenceConfig(), {"points": model, "track": model})
+    out = []
+    for t, trs in frames:
+        det.update(trs, t)
+        out.append(det.probabilities.get(1, 0.0))
+    return np.asarray(out)
+
+
+def test_normalised_model_reads_the_same_person_on_a_radar_that_reads_taller() -> None:
+    # A person read 1.3x taller (a real 3DPT cloud against the simulator): a normalised model
+    # gives the same drop probability at every frame; the raw model does not.
+    frames = person_tracks(fall_profile(12.0, top=1.2, floor=0.2), 16.0, seed=3)
+    tall = _scaled(frames, 1.3)
+    norm = _trained("standing")
+    a, b = _probabilities(norm, frames), _probabilities(norm, tall)
+    # the first frames: the standing height is still the floor of 1 m for the short reading
+    late = np.arange(len(frames)) > 40
+    np.testing.assert_allclose(a[late], b[late], atol=1e-5)
+    raw = _trained("none")
+    ra, rb = _probabilities(raw, frames), _probabilities(raw, tall)
+    assert np.max(np.abs(ra[late] - rb[late])) > 0.05
+
+
+def test_standing_series_matches_the_online_detector() -> None:
+    frames = person_tracks(fall_profile(11.0), 20.0, seed=1, points_per_frame=2)
+    cfg = InferenceConfig()
+    rule = cfg.rule
+    tracks = [trs[0] for _t, trs in frames]
+    feats, age = extract_features(series_from_tracks(tracks), cfg.features)
+    t = np.array([tr.timestamp_s for tr in tracks])
+    offline = standing_series(t, feats[:, 0], age == 0.0, rule.standing_window_s, 1.0)
+    det = FallDetector(cfg, {"points": _trained("standing")})
+    online = []
+    for tt, trs in frames:
+        det.update(trs, tt)
+        st = det._states[1]
+        online.append(det._standing(st, tt, rule.standing_window_s, 1.0))
+    np.testing.assert_allclose(offline, online, rtol=0, atol=1e-12)
+    # after the fall the standing height still remembers the upright person
+    assert offline[-1] == pytest.approx(1.1, abs=0.1)
+
+
+def test_standing_series_floor_and_window() -> None:
+    t = np.arange(0.0, 30.0, 0.1)
+    h = np.where(t < 10.0, 1.6, 0.3)
+    fresh = np.ones(t.shape[0], dtype=bool)
+    fresh[::3] = False
+    s = standing_series(t, h, fresh, 10.0, 1.0)
+    assert s[50] == pytest.approx(1.6)
+    assert s[-1] == 1.0  # 20 s on the floor: the window forgot the upright person
+    none = standing_series(t, h, np.zeros(t.shape[0], dtype=bool), 10.0, 1.0)
+    assert np.all(none == 1.0)
+
+
+def test_normalisation_is_saved_and_applied_after_loading(tmp_path) -> None:
+    m = _trained("standing")
+    path = tmp_path / "m.safetensors"
+    save_models(path, {"points": m})
+    back = load_models(path)[0]["points"]
+    assert back.normalise == "standing"
+    assert back.standing_window_s == m.standing_window_s
+    X = np.array([[1.2, -0.4, -0.3, 0.3, 1.0, 0.4], [0.5, -0.9, -0.7, 0.5, 0.8, 0.2]])
+    s = np.array([1.5, 1.2])
+    np.testing.assert_array_equal(back.predict_proba(X, s), m.predict_proba(X, s))
+    assert back.predict_one(X[1], 1.2) == pytest.approx(float(m.predict_proba(X[1:], s[1:])[0]))
+    with pytest.raises(ValueError, match="standing_m"):
+        m.predict_proba(X)
+
+
+def test_augmented_copies_vary_heights_density_and_frame_rate() -> None:
+    frames = person_tracks(fall_profile(8.0), 12.0, seed=2, points_per_frame=5)
+    tracks = [trs[0] for _t, trs in frames]
+    base = series_from_tracks(tracks)
+    mlp = MlpConfig()
+    rng = np.random.default_rng(5)
+    scales, strided, kept = [], 0, []
+    for _ in range(40):
+        s, frames_kept = augment_series(base, rng, mlp)
+        assert s.t.shape[0] == frames_kept.shape[0] == s.centre.shape[0]
+        np.testing.assert_array_equal(s.t, base.t[frames_kept])
+        strided += frames_kept.shape[0] < base.t.shape[0]
+        kept.append(s.xyz.shape[0] / max(np.diff(base.offsets)[frames_kept].sum(), 1))
+        scales.append(s.centre[0, 2] - base.centre[0, 2])
+        feats, _age = extract_features(s, FeatureConfig())
+        assert np.all(np.isfinite(feats))
+    assert 5 < strided < 35
+    assert min(kept) < 0.5 < max(kept) <= 1.0
+    assert np.ptp(scales) > 0.3
+    again = augment_series(base, np.random.default_rng(5), mlp)[0]
+    first = augment_series(base, np.random.default_rng(5), mlp)[0]
+    np.testing.assert_array_equal(again.xyz, first.xyz)
