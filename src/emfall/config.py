@@ -1146,6 +1146,12 @@ class LlmConfig:
     tolerance: float = 0.05
     #: Pending LLM requests kept inside ``Pipeline.step`` (oldest dropped and counted).
     queue_size: int = 8
+    #: The reply asked for (``emfall.decision.reply``): ``"full"``, every number of the
+    #: input repeated (eight keys, for capable models: the paper's Llama 3.1 8B through
+    #: ``backend = "server"``); ``"compact"``, the state in one sentence and a five-key reply
+    #: (decision, id, position, message) that a 135M model can write; ``"auto"``, compact
+    #: for the shipped SmolLM2 and full otherwise.
+    reply: Literal["auto", "full", "compact"] = "auto"
 
     def __post_init__(self) -> None:
         _in_range("timeout_s", self.timeout_s, 0.01, 600.0)

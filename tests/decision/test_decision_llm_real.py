@@ -28,6 +28,7 @@ from emfall.decision import (
     system_prompt,
     user_prompt,
 )
+from emfall.decision.reply import parse_compact_reply
 
 pytest.importorskip("llama_cpp")
 
@@ -62,6 +63,23 @@ def test_local_model_answers_a_real_prompt_with_schema_valid_json(gguf: Path) ->
     assert action.kind == "alert"
     assert action.alert_id == "fall-3-12340"
     assert action.fallback == (action.policy == "rule")
+
+
+@pytest.mark.slow
+def test_shipped_model_writes_a_compact_reply_that_parses_and_copies_the_position(
+    gguf: Path,
+) -> None:
+    backend = LocalGGUFBackend()  # the shipped file: [decision.llm] reply = "auto" -> compact
+    cfg = load_config_dict({"decision": {"llm": {"timeout_s": 120.0}}}).decision
+    policy = LLMPolicy(backend, cfg)
+    assert policy.reply_mode == "compact"
+    out = policy.ask(FALL)
+    reply = parse_compact_reply(out.text)  # the grammar makes every reply parse
+    assert reply.message
+    # measured: with no repeat penalty the 135M model copies the sentence's numbers
+    assert reply.track_id == 3
+    assert reply.position_m == pytest.approx((2.6, -1.1), abs=0.05)
+    assert out.action.kind == "alert"  # valid or not, the alert stands
 
 
 @pytest.mark.slow

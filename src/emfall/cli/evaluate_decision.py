@@ -118,13 +118,28 @@ def markdown_table(results: dict[str, Any], paper: dict[str, dict[str, float]]) 
                 f"{_fmt(c['similarity'])} % | {_fmt(c['numerical_accuracy'])} % | {int(c['n'])} |"
             )
     lines.append("")
-    lines.append("| Policy | latency p50 | latency p95 | fallback rate |")
-    lines.append("|---|---|---|---|")
+    lines.append(
+        "| Policy | reply | numbers checked | parsed | agrees with the rule | latency p50 | "
+        "latency p95 | fallback rate |"
+    )
+    lines.append("|---|---|---|---|---|---|---|---|")
     for name, res in results.items():
+        checked = ", ".join(res.get("numbers_checked", [])) or "all"
         lines.append(
-            f"| {name} | {res['latency_s_p50']:.4g} s | {res['latency_s_p95']:.4g} s | "
-            f"{_fmt(res['fallback_rate'])} % |"
+            f"| {name} | {res.get('reply', 'full')} | {checked} | "
+            f"{_fmt(res.get('parsed_rate', 1.0))} % | "
+            f"{_fmt(res.get('agreement_with_rule', 1.0))} % | {res['latency_s_p50']:.4g} s | "
+            f"{res['latency_s_p95']:.4g} s | {_fmt(res['fallback_rate'])} % |"
         )
+    lines.append("")
+    lines.append(
+        "The paper's numbers are Llama 3.1 8B's (zero-shot). The shipped local model is "
+        "SmolLM2-135M, 60 times smaller: it is asked for the compact reply (the state in one "
+        "sentence; decision, id, position and a message), and its decisions count only where "
+        "they agree with the rule policy (the rule's stand otherwise: the fallback rate). "
+        "`--backend server URL` with an 8B model (Ollama `llama3.1:8b`, llama.cpp's server) "
+        "is asked for the full reply (every number of the input) and is the paper's setting."
+    )
     return "\n".join(lines)
 
 

@@ -30,10 +30,14 @@ from typing import Any, Protocol
 from emfall.config import DecisionConfig, LlmConfig
 from emfall.decision.reply import (
     BRANCHED_REPLY_SCHEMA,
+    COMPACT_REPLY_SCHEMA,
     REPLY_SCHEMA,
     SYSTEM_PROMPT,
     ReplyError,
+    compact_system_prompt,
+    compact_user_prompt,
     user_prompt,
+    validate_compact_reply,
 )
 from emfall.decision.reply import validate_reply as _validate
 from emfall.decision.rule import RulePolicy
@@ -114,6 +118,9 @@ class LocalGGUFBackend:
         temperature: float = 0.0,
         seed: int = 0,
     ) -> None:
+        #: The shipped SmolLM2-135M: ``[decision.llm] reply = "auto"`` asks it for the
+        #: compact reply (``emfall.decision.reply``), which such a small model can write.
+        self.shipped = not str(model_path)
         self.model_path = Path(model_path) if str(model_path) else shipped_gguf_path()
         self.n_ctx = n_ctx
         self.n_threads = n_threads
@@ -185,9 +192,10 @@ class LocalGGUFBackend:
                 grammar=self._grammar(schema),
                 max_tokens=self.max_tokens,
                 temperature=self.temperature,
-                # small models loop ("-1.8-1.8-1.8..."); 1.1 breaks that without
-                # discouraging the numbers they must copy from the prompt
-                repeat_penalty=1.1,
+                # small models loop ("-1.8-1.8-1.8...") in the full reply; 1.1 breaks that.
+                # The compact grammar caps every value (no loop possible), and there a
+                # penalty only spoils the numbers copied from the prompt (4.14 -> 4.1)
+                repeat_penalty=1.0 if schema == COMPACT_REPLY_SCHEMA else 1.1,
                 seed=self.seed,
                 stream=True,
             )
@@ -362,7 +370,18 @@ class LLMPolicy:
         self.config = config if config is not None else DecisionConfig()
         self.rule = RulePolicy(self.config)
         self.stats = LLMStats()
-        self._system = system_prompt(self.config.moving_speed_mps)
+        mode = self.config.llm.reply
+        if mode == "auto":
+            mode = "compact" if getattr(backend, "shipped", False) else "full"
+        #: ``"full"`` (the eight-key reply, every number) or ``"compact"`` (decision, id,
+        #: position, message; for small local models): see ``emfall.decision.reply``.
+        self.reply_mode = mode
+        if mode == "compact":
+            self._system = compact_system_prompt()
+            self._schema = COMPACT_REPLY_SCHEMA
+        else:
+            self._system = system_prompt(self.config.moving_speed_mps)
+            self._schema = REPLY_SCHEMA
         # One model call at a time; a hung call blocks later calls, which then time out too.
         self._busy = threading.Semaphore(1)
 
@@ -376,11 +395,15 @@ class LLMPolicy:
             raise TimeoutError("the previous LLM call is still running")
         box: dict[str, Any] = {}
         done = threading.Event()
-        user = user_prompt(inp)
+        if self.reply_mode == "compact":
+            user = compact_user_prompt(inp, self.config.moving_speed_mps)
+        else:
+            user = user_prompt(inp)
+        schema = self._schema
 
         def run() -> None:
             try:
-                box["text"] = self.backend.complete(self._system, user, REPLY_SCHEMA, timeout_s)
+                box["text"] = self.backend.complete(self._system, user, schema, timeout_s)
             except BaseException as exc:  # handed to the caller
                 box["error"] = exc
             finally:
@@ -416,8 +439,9 @@ class LLMPolicy:
         if latency > llm.timeout_s:
             self.stats.late += 1
             return self._fallback(rule, text, t0, f"answered after {latency:.2f} s")
+        check = validate_compact_reply if self.reply_mode == "compact" else _validate
         try:
-            reply = _validate(
+            reply = check(
                 text, inp, moving_speed_mps=self.config.moving_speed_mps, tolerance=llm.tolerance
             )
         except ReplyError as exc:

@@ -27,14 +27,20 @@ from emfall.types import ACTION_KINDS, ActionKind
 
 __all__ = [
     "BRANCHED_REPLY_SCHEMA",
+    "COMPACT_FIELDS",
+    "COMPACT_REPLY_SCHEMA",
     "REPLY_SCHEMA",
     "SYSTEM_PROMPT",
     "LlmReply",
     "ReplyError",
+    "compact_system_prompt",
+    "compact_user_prompt",
     "expected_numbers",
     "number_errors",
+    "parse_compact_reply",
     "parse_reply",
     "user_prompt",
+    "validate_compact_reply",
     "validate_reply",
 ]
 
@@ -309,9 +315,15 @@ def _close(got: Any, want: Any, tol: float) -> bool:
 
 
 def number_errors(
-    reply: LlmReply, inp: DecisionInput, moving_speed_mps: float, tol: float
+    reply: LlmReply,
+    inp: DecisionInput,
+    moving_speed_mps: float,
+    tol: float,
+    *,
+    fields: tuple[str, ...] | None = None,
 ) -> list[str]:
-    """The reply fields whose numbers disagree with the input (empty: all correct)."""
+    """The reply fields whose numbers disagree with the input (empty: all correct); only
+    ``fields`` when given (a compact reply carries the track id and position only)."""
     want = expected_numbers(inp, moving_speed_mps)
     got = {
         "track_id": reply.track_id,
@@ -323,6 +335,8 @@ def number_errors(
     }
     bad = []
     for key, w in want.items():
+        if fields is not None and key not in fields:
+            continue
         t = 0.0 if key == "track_id" else tol
         if not _close(got[key], w, t):
             bad.append(f"{key}: got {got[key]!r}, input says {w!r}")
@@ -338,6 +352,168 @@ def validate_reply(
     if reply.decision != want:
         raise ReplyError(f"reply decision {reply.decision!r} disagrees with the input ({want!r})")
     bad = number_errors(reply, inp, moving_speed_mps, tolerance)
+    if bad:
+        raise ReplyError("reply numbers disagree with the input: " + "; ".join(bad))
+    return reply
+
+
+# --------------------------------------------------------------------------- compact reply
+#
+# A 135M-parameter model (the shipped SmolLM2) cannot read the JSON state nor write the
+# eight-key reply: it copies the first numbers it sees and answers "alert" to everything
+# (100 % fallback, measured). The compact form is what such a model can do: the state in one
+# sentence of words and numbers, a reply of five keys (the person's id and planar position,
+# one short sentence, the decision), examples in the system turn (evaluated once: llama.cpp
+# keeps the system turn's KV cache across calls) and a grammar that writes the JSON's
+# punctuation itself, so every reply parses. Validation is the same idea as the full
+# reply's: the decision must equal the rule's, the id and position must be the input's.
+
+#: Longest message the compact grammar lets a model write (characters).
+COMPACT_MESSAGE_CHARS = 70
+
+#: JSON Schema of the compact reply (key order = the order the grammar writes them: the
+#: sentence before the decision, so the model has put the state in words before choosing).
+COMPACT_REPLY_SCHEMA: dict[str, Any] = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["id", "x", "y", "message", "decision"],
+    "properties": {
+        "id": {"type": ["integer", "null"]},
+        "x": _NUM_OR_NULL,
+        "y": _NUM_OR_NULL,
+        "message": {"type": "string", "minLength": 1, "maxLength": COMPACT_MESSAGE_CHARS},
+        "decision": {"type": "string", "enum": list(ACTION_KINDS)},
+    },
+}
+
+#: The fields of :class:`LlmReply` a compact reply carries (what numerical accuracy checks).
+COMPACT_FIELDS: tuple[str, ...] = ("track_id", "position_m")
+
+
+def _situation(inp: DecisionInput, moving_speed_mps: float) -> tuple[str, int | None, Any]:
+    """``(what, track id, planar position)`` of the input: ``what`` is one of ``fall``,
+    ``down``, ``walking``, ``still``, ``object``, ``nobody``."""
+    if inp.fall is not None:
+        what = "fall" if inp.fall.kind == "fall" else "down"
+        return what, inp.fall.track_id, inp.fall.position_m[:2]
+    t = inp.target
+    if t is None:
+        return "nobody", None, None
+    if not t.is_human:
+        return "object", t.track_id, t.position_m[:2]
+    return ("walking" if t.speed_mps > moving_speed_mps else "still"), t.track_id, t.position_m[:2]
+
+
+_SENTENCES = {
+    "fall": "Person {i} has fallen at x={x:.2f} y={y:.2f}.",
+    "down": "Person {i} is still lying on the floor at x={x:.2f} y={y:.2f}.",
+    "walking": "Person {i} is walking at {v:.2f} m/s at x={x:.2f} y={y:.2f}.",
+    "still": "Person {i} is standing still at x={x:.2f} y={y:.2f}.",
+    "object": "Object {i} (not a person) is at x={x:.2f} y={y:.2f}.",
+    "nobody": "Nobody is in view.",
+}
+
+
+def compact_user_prompt(inp: DecisionInput, moving_speed_mps: float) -> str:
+    """The state in one sentence (:data:`_SENTENCES`): what the person does, their id, speed
+    when walking and planar position, 2 decimals.
+
+    "walking" is said when the rule's moving test holds (human, planar speed above
+    ``moving_speed_mps``): the sentence names what the person does, the model still has to
+    choose the decision from it (and is measured on that).
+    """
+    what, tid, xy = _situation(inp, moving_speed_mps)
+    if xy is None:
+        return _SENTENCES[what]
+    speed = inp.target.speed_mps if inp.target is not None else 0.0
+    return _SENTENCES[what].format(i=tid, x=float(xy[0]), y=float(xy[1]), v=speed)
+
+
+_EXAMPLE_MESSAGES = {
+    "fall": ("alert", "Person {i} fell at ({x:.2f}, {y:.2f}) m; alerting the caregiver."),
+    "down": ("escalate", "Person {i} is still down at ({x:.2f}, {y:.2f}) m; escalating."),
+    "walking": ("follow", "Person {i} is walking at ({x:.2f}, {y:.2f}) m; following."),
+    "still": ("idle", "Person {i} is standing at ({x:.2f}, {y:.2f}) m; waiting."),
+}
+
+#: The examples of the compact system turn: (situation, id, x, y, speed). Invented values.
+_EXAMPLES: tuple[tuple[str, int, float, float, float], ...] = (
+    ("fall", 2, 1.52, -0.70, 0.0),
+    ("walking", 4, 3.10, 2.21, 0.85),
+    ("still", 3, 2.05, 0.37, 0.05),
+    ("down", 1, 0.43, 1.90, 0.0),
+    ("walking", 5, -0.80, 1.15, 0.62),
+    ("fall", 6, 2.90, 3.40, 0.0),
+    ("still", 7, 1.20, -1.60, 0.1),
+    ("down", 8, 3.30, 0.25, 0.0),
+)
+
+
+def compact_system_prompt() -> str:
+    """The compact system turn: the decision rule in words, then the examples (each a
+    sentence of :func:`compact_user_prompt`'s form and its reply)."""
+    lines = [
+        'You are a home robot\'s safety module. Decide: a fall -> "alert"; still lying on '
+        'the floor -> "escalate"; walking -> "follow"; otherwise "idle". Copy the id, '
+        "x and y. Answer in JSON.",
+        "Examples:",
+    ]
+    for what, i, x, y, v in _EXAMPLES:
+        decision, msg = _EXAMPLE_MESSAGES[what]
+        reply = {"id": i, "x": x, "y": y, "message": msg.format(i=i, x=x, y=y),
+                 "decision": decision}  # fmt: skip
+        sentence = _SENTENCES[what].format(i=i, x=x, y=y, v=v)
+        lines.append(sentence + " => " + json.dumps(reply, separators=(",", ":")))
+    return "\n".join(lines)
+
+
+def parse_compact_reply(text: str) -> LlmReply:
+    """Parse a compact reply (:data:`COMPACT_REPLY_SCHEMA`) into an :class:`LlmReply` whose
+    other number fields are None."""
+    try:
+        d = json.loads(_strip_fences(text))
+    except json.JSONDecodeError as exc:
+        raise ReplyError(
+            f"reply is not JSON ({exc.msg} at char {exc.pos}): {text[:80]!r}"
+        ) from None
+    if not isinstance(d, dict):
+        raise ReplyError(f"reply must be a JSON object; got {type(d).__name__}")
+    decision = d.get("decision")
+    if decision not in ACTION_KINDS:
+        raise ReplyError(f"reply decision must be one of {ACTION_KINDS}; got {decision!r}")
+    tid = d.get("id")
+    if tid is not None and (isinstance(tid, bool) or not isinstance(tid, int)):
+        raise ReplyError(f"reply key 'id' must be an integer or null; got {tid!r}")
+    x, y = _opt_num(d, "x"), _opt_num(d, "y")
+    if (x is None) != (y is None):
+        raise ReplyError(f"reply keys 'x' and 'y' must both be numbers or both null; got {x}, {y}")
+    message = d.get("message")
+    if not isinstance(message, str) or not message.strip():
+        raise ReplyError("reply message is missing or empty")
+    if len(message) > MAX_MESSAGE_CHARS:
+        raise ReplyError(f"reply message is {len(message)} chars; at most {MAX_MESSAGE_CHARS}")
+    return LlmReply(
+        decision=decision,
+        track_id=tid,
+        position_m=None if x is None or y is None else (x, y),
+        distance_m=None,
+        t_drop_s=None,
+        cmd_vel=None,
+        subgoal_xy=None,
+        message=message.strip(),
+    )
+
+
+def validate_compact_reply(
+    text: str, inp: DecisionInput, *, moving_speed_mps: float, tolerance: float
+) -> LlmReply:
+    """Parse a compact reply and check it against ``inp``: the rule's decision, the input's
+    track id and planar position (within ``tolerance``), a message; raises ReplyError."""
+    reply = parse_compact_reply(text)
+    want = rule_kind(inp, moving_speed_mps)
+    if reply.decision != want:
+        raise ReplyError(f"reply decision {reply.decision!r} disagrees with the input ({want!r})")
+    bad = number_errors(reply, inp, moving_speed_mps, tolerance, fields=COMPACT_FIELDS)
     if bad:
         raise ReplyError("reply numbers disagree with the input: " + "; ".join(bad))
     return reply

@@ -26,7 +26,12 @@ Metrics per policy, per case:
 - Numerical Accuracy: share of instances whose reply repeats EVERY number the input
   determines (track id, position, distance, drop time; planner command and subgoal when
   following) within the tolerance (the paper's 99 % = one move instance with a missing
-  subgoal).
+  subgoal). A compact reply (``[decision.llm] reply``, what the shipped 135M model is asked
+  for) carries only the track id and planar position: those are what it is checked on
+  (``numbers_checked`` in the JSON).
+- Agreement with the rule policy: share of instances whose reply parsed and whose decision
+  equals the deterministic policy's (``agreement_with_rule``); ``parsed_rate``: replies that
+  parsed at all.
 
 The rule policy's numbers are the input's by construction (it fills the same fields from the
 input), so its numerical accuracy is 1 unless a field is missing from the input; its fall
@@ -52,7 +57,8 @@ from emfall.decision import (
     number_errors,
     parse_reply,
 )
-from emfall.decision.reply import LlmReply
+from emfall.decision.reply import COMPACT_FIELDS, LlmReply, parse_compact_reply
+from emfall.decision.rule import rule_kind
 
 __all__ = [
     "PAPER_TABLE",
@@ -395,11 +401,22 @@ class CapacityResult:
     calls: int = 0
     errors: list[str] = field(default_factory=list)
     samples: list[dict[str, Any]] = field(default_factory=list)
+    #: The reply form asked for (``full`` or ``compact``) and the fields numerical
+    #: accuracy checked.
+    reply_mode: str = "full"
+    numbers_checked: tuple[str, ...] = ()
+    #: Instances whose reply parsed, and those whose decision equals the rule policy's.
+    parsed: int = 0
+    agreed: int = 0
 
     def as_json(self) -> dict[str, Any]:
         lat = np.asarray(self.latency_s) if self.latency_s else np.zeros(1)
         return {
             **self.cases,
+            "reply": self.reply_mode,
+            "numbers_checked": list(self.numbers_checked),
+            "parsed_rate": self.parsed / self.calls if self.calls else 0.0,
+            "agreement_with_rule": self.agreed / self.calls if self.calls else 0.0,
             "fallback_rate": self.fallbacks / self.calls if self.calls else 0.0,
             "latency_s_p50": float(np.percentile(lat, 50)),
             "latency_s_p95": float(np.percentile(lat, 95)),
@@ -448,7 +465,13 @@ def evaluate_policy(
     """
     config = policy.config
     moving = config.moving_speed_mps
-    out = CapacityResult(policy=policy.name)
+    mode = getattr(policy, "reply_mode", "full")
+    fields = COMPACT_FIELDS if mode == "compact" else None
+    parse = parse_compact_reply if mode == "compact" else parse_reply
+    out = CapacityResult(policy=policy.name, reply_mode=mode)
+    out.numbers_checked = fields or tuple(
+        ("track_id", "position_m", "distance_m", "t_drop_s", "cmd_vel", "subgoal_xy")
+    )
     messages: list[str] = []
     refs: list[str] = []
     rows: list[tuple[Case, bool, bool]] = []
@@ -468,7 +491,7 @@ def evaluate_policy(
                 out.fallbacks += 1
                 out.errors.append(outcome.error)
             try:
-                reply = parse_reply(outcome.text) if outcome.text else None
+                reply = parse(outcome.text) if outcome.text else None
             except ValueError:
                 reply = None
             if len(out.samples) < 6:
@@ -478,7 +501,12 @@ def evaluate_policy(
         out.latency_s.append(latency)
         want = "alert" if inst.case == "fall" else "follow"
         decided = reply is not None and reply.decision == want
-        numbers_ok = reply is not None and not number_errors(reply, inst.inp, moving, tolerance)
+        numbers_ok = reply is not None and not number_errors(
+            reply, inst.inp, moving, tolerance, fields=fields
+        )
+        if reply is not None:
+            out.parsed += 1
+            out.agreed += int(reply.decision == rule_kind(inst.inp, moving))
         rows.append((inst.case, decided, numbers_ok))
         messages.append(reply.message if reply is not None else "")
         refs.append(reference_answer(inst))
