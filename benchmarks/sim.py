@@ -9,7 +9,11 @@ Prints one JSON object (one figure a key, units in the key names):
   filter. Only ``SceneSimulator`` stepping is
   timed (scripts, room and sensor set-up are not). Best of ``--repeats`` runs (the machine
   may be shared; the median is reported too). Target: 360 frames/s, 20x real time at 18 fps
-  (issue 2, section 6).
+  (issue 2, section 6); issue 8 asks for 500.
+- ``sim_cpu_frames_per_s_*``: the same runs in CPU time of this (single-threaded) process.
+  On a shared machine the wall clock also counts the time other processes held the core
+  (at load 7 on 2 cores, wall figures came out ~40 % below CPU figures); on a quiet machine
+  the two agree.
 - ``sim_frames_per_s_person_pet_room_fixed_radar``: the same scene, radar on a fixed stand.
 - ``dataset_make_180_s``: ``make_dataset(per_class=30)`` (180 sequences, npz) wall time with
   ``workers=0`` (all cores). Target: 60 s. ``--skip-dataset`` leaves it out.
@@ -90,35 +94,41 @@ def build_scene(n_frames: int, *, moving: bool, seed: int = 0) -> Scene:
     )
 
 
-def time_scene(scene: Scene, seed: int) -> tuple[float, int, dict[str, float]]:
-    """Seconds spent stepping the whole scene, frames, and per-frame means (points by kind,
-    robot speed)."""
+def time_scene(scene: Scene, seed: int) -> tuple[float, float, int, dict[str, float]]:
+    """Wall and CPU seconds spent stepping the whole scene, frames, and per-frame means
+    (points by kind, robot speed)."""
     sim = SceneSimulator(scene, seed=seed)
     kinds = np.zeros(len(ObjectKind), dtype=np.int64)
     speed = 0.0
     n = 0
     started = time.perf_counter()
+    cpu_started = time.process_time()
     for frame in sim:
         kinds += np.bincount(frame.labels["kind"], minlength=len(ObjectKind))
         speed += abs(frame.truth.robot.vx)
         n += 1
+    cpu = time.process_time() - cpu_started
     elapsed = time.perf_counter() - started
     means = {f"{k.name.lower()}_points": round(float(kinds[k]) / max(n, 1), 2) for k in ObjectKind}
     means["robot_speed_mps"] = round(speed / max(n, 1), 3)
-    return elapsed, n, means
+    return elapsed, cpu, n, means
 
 
 def bench_sim(n_frames: int, repeats: int, *, moving: bool) -> dict[str, object]:
     scene = build_scene(n_frames, moving=moving)
     rates: list[float] = []
+    cpu_rates: list[float] = []
     frames = 0
     per_frame: dict[str, float] = {}
     for r in range(repeats):
-        elapsed, frames, per_frame = time_scene(scene, seed=r)
+        elapsed, cpu, frames, per_frame = time_scene(scene, seed=r)
         rates.append(frames / elapsed)
+        cpu_rates.append(frames / cpu)
     return {
         "best": round(max(rates), 1),
         "median": round(statistics.median(rates), 1),
+        "cpu_best": round(max(cpu_rates), 1),
+        "cpu_median": round(statistics.median(cpu_rates), 1),
         "frames": frames,
         "points_per_frame": per_frame,
     }
@@ -149,6 +159,10 @@ def main() -> None:
         "sim_frames_per_s_person_pet_room_moving_robot_median": moving["median"],
         "sim_frames_per_s_person_pet_room_fixed_radar": fixed["best"],
         "sim_frames_per_s_person_pet_room_fixed_radar_median": fixed["median"],
+        "sim_cpu_frames_per_s_person_pet_room_moving_robot": moving["cpu_best"],
+        "sim_cpu_frames_per_s_person_pet_room_moving_robot_median": moving["cpu_median"],
+        "sim_cpu_frames_per_s_person_pet_room_fixed_radar": fixed["cpu_best"],
+        "sim_cpu_frames_per_s_person_pet_room_fixed_radar_median": fixed["cpu_median"],
         "sim_frames_per_run": moving["frames"],
         "sim_runs": args.repeats,
         "sim_per_frame_means_moving_robot": moving["points_per_frame"],

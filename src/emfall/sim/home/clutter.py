@@ -142,8 +142,13 @@ class ClutterField:
         return int(self.rcs_normal_m2.shape[0])
 
     def scatterers(
-        self, radar_w: ArrayLike, rng: np.random.Generator, *, residue: bool = True
-    ) -> tuple[Scatterers, F64]:
+        self,
+        radar_w: ArrayLike,
+        rng: np.random.Generator,
+        *,
+        residue: bool = True,
+        occlusion: bool = True,
+    ) -> tuple[Scatterers, F64 | None]:
         """The clutter seen from ``radar_w`` this frame, with its two-way occlusion loss.
 
         Parameters
@@ -154,6 +159,9 @@ class ClutterField:
             Draws the residue (which samples wobble, and how fast).
         residue
             Add the clutter-removal residue (``clutter_residue_per_frame``).
+        occlusion
+            Cast the occlusion rays; ``False`` returns ``None`` for ``loss_db`` (the caller
+            casts them together with its own: ``2 * room.attenuation_db(radar_w, position_w)``).
 
         Returns
         -------
@@ -161,7 +169,7 @@ class ClutterField:
             Clutter scatterers (``ObjectKind.CLUTTER``, object id −1) that could be
             detected: facing the radar and strong enough. Velocity 0 except the residue.
         loss_db
-            ``(M,)`` two-way occlusion loss (dB).
+            ``(M,)`` two-way occlusion loss (dB), or ``None`` without ``occlusion``.
         """
         p_r = np.asarray(radar_w, dtype=np.float64).reshape(3)
         d = p_r - self.position_w
@@ -183,7 +191,7 @@ class ClutterField:
                     * rng.choice((-1.0, 1.0), k)
                 )
                 vel[pick] = speed[:, None] * u
-        loss = 2.0 * self.room.attenuation_db(p_r, pos)
+        loss = 2.0 * self.room.attenuation_db(p_r, pos) if occlusion else None
         sc = Scatterers(
             position_w=pos,
             velocity_w=vel,

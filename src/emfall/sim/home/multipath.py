@@ -47,7 +47,7 @@ from emfall.sim.home.room_parts import Reflectors
 from emfall.sim.radar.model import min_detectable_rcs_r4
 from emfall.sim.radar.scatterers import ObjectKind, Scatterers
 
-__all__ = ["GhostSet", "MultipathModel"]
+__all__ = ["GhostPaths", "GhostSet", "MultipathModel"]
 
 F64 = NDArray[np.float64]
 
@@ -153,17 +153,28 @@ class MultipathModel:
         GhostSet
             Single- and double-bounce ghosts that could reach the detection threshold.
         """
-        if len(self.reflectors) == 0:
+        paths = self.ghost_paths(radar_w, radar_velocity_w, sources)
+        if paths is None:
             return GhostSet.empty()
+        return self.finish(paths, direct_loss_db=direct_loss_db, boresight_w=boresight_w)
+
+    def ghost_paths(
+        self, radar_w: ArrayLike, radar_velocity_w: ArrayLike, sources: Scatterers
+    ) -> GhostPaths | None:
+        """The first half of :meth:`ghosts`: the ghosts and their reflected legs, before the
+        legs' occlusion is cast (``None``: no ghosts). ``GhostPaths.rays`` are those legs,
+        for a caller that casts them together with its own rays (one ray cast a frame)."""
+        if len(self.reflectors) == 0:
+            return None
         p_r = np.asarray(radar_w, dtype=np.float64).reshape(3)
         v_r = np.asarray(radar_velocity_w, dtype=np.float64).reshape(3)
-        picked = self._ghosting_sources(p_r, sources, direct_loss_db)
+        picked = self._ghosting_sources(p_r, sources)
         if picked is None:
-            return GhostSet.empty()
-        src, direct_one_way = picked
+            return None
+        src, rows = picked
         pairs = self._mirror_pairs(p_r, src)
         if pairs is None:
-            return GhostSet.empty()
+            return None
 
         out_p: list[F64] = []
         out_v: list[F64] = []
@@ -187,19 +198,11 @@ class MultipathModel:
 
         sel = np.concatenate(out_sel)
         if sel.size == 0:
-            return GhostSet.empty()
+            return None
         bounces = np.concatenate(
             [np.full(s.size, b, dtype=np.int8) for s, b in zip(out_sel, out_b, strict=True)]
         )
         src_idx = pairs.n_idx[sel]
-        loss = self._path_loss_db(
-            p_r,
-            pairs.q[sel],
-            pairs.p[sel],
-            bounces,
-            None if direct_one_way is None else direct_one_way[src_idx],
-            boresight_w,
-        )
         ghosts = Scatterers(
             position_w=np.concatenate(out_p),
             velocity_w=np.concatenate(out_v),
@@ -208,15 +211,38 @@ class MultipathModel:
             kind=np.full(sel.size, ObjectKind.GHOST, dtype=np.uint8),
             part=src.part[src_idx],
         )
-        return GhostSet(ghosts, loss, bounces, pairs.k_idx[sel])
+        return GhostPaths(
+            ghosts, bounces, pairs.k_idx[sel], rows[src_idx], p_r, pairs.q[sel], pairs.p[sel]
+        )
+
+    def finish(
+        self,
+        paths: GhostPaths,
+        *,
+        direct_loss_db: ArrayLike | None = None,
+        boresight_w: ArrayLike | None = None,
+        legs_loss_db: F64 | None = None,
+    ) -> GhostSet:
+        """The second half of :meth:`ghosts`: the ghosts with their path losses.
+
+        ``legs_loss_db``: ``room.attenuation_db`` of ``paths.rays`` when the caller cast
+        them; cast here otherwise. ``direct_loss_db`` and ``boresight_w`` as in ``ghosts``.
+        """
+        direct = None
+        if direct_loss_db is not None:
+            direct = np.asarray(direct_loss_db, dtype=np.float64).reshape(-1)[paths.source]
+        loss = self._path_loss_db(
+            paths.radar_w, paths.q, paths.p, paths.bounces, direct, boresight_w, legs_loss_db
+        )
+        return GhostSet(paths.ghosts, loss, paths.bounces, paths.reflector)
 
     # ------------------------------------------------------------------ the named steps
 
     def _ghosting_sources(
-        self, p_r: F64, sources: Scatterers, direct_loss_db: ArrayLike | None
-    ) -> tuple[Scatterers, F64 | None] | None:
-        """People and pets that could make a detectable ghost, with their direct one-way
-        loss when given; ``None`` when there are none.
+        self, p_r: F64, sources: Scatterers
+    ) -> tuple[Scatterers, NDArray[np.intp]] | None:
+        """People and pets that could make a detectable ghost, with their rows in
+        ``sources``; ``None`` when there are none.
 
         The cheapest bound first: a ghost's path is never shorter than the direct one
         (``d2 >= d1``) and no plane reflects more than the best one, so a source whose
@@ -226,11 +252,7 @@ class MultipathModel:
         if not keep.any():
             return None
         src = sources if keep.all() else sources.select(keep)
-        direct_one_way = (
-            None
-            if direct_loss_db is None
-            else np.asarray(direct_loss_db, dtype=np.float64).reshape(-1)[keep]
-        )
+        rows = np.flatnonzero(keep)
         d0 = src.position_w - p_r
         d1_sq_all = np.einsum("ij,ij->i", d0, d0)
         g_max = float(self.reflectors.reflectivity.max())
@@ -241,9 +263,8 @@ class MultipathModel:
             return None
         if not strong.all():
             src = src.select(strong)
-            if direct_one_way is not None:
-                direct_one_way = direct_one_way[strong]
-        return src, direct_one_way
+            rows = rows[strong]
+        return src, rows
 
     def _mirror_pairs(self, p_r: F64, src: Scatterers) -> _MirrorPairs | None:
         """The (reflector, source) pairs whose image can be seen, with their geometry.
@@ -351,6 +372,7 @@ class MultipathModel:
         bounces: NDArray[np.int8],
         direct_one_way: F64 | None,
         boresight_w: ArrayLike | None,
+        legs_att: F64 | None = None,
     ) -> F64:
         """Two-way occlusion loss (dB) of each ghost path, from one batched ray cast.
 
@@ -360,7 +382,10 @@ class MultipathModel:
         here unless the caller gave it).
         """
         M = qs.shape[0]
-        if direct_one_way is None:
+        if legs_att is not None and direct_one_way is not None:
+            att = legs_att  # cast by the caller: radar -> Q, then Q -> P
+            direct = direct_one_way
+        elif direct_one_way is None:
             origins = np.concatenate(
                 [np.broadcast_to(p_r, (M, 3)), qs, np.broadcast_to(p_r, (M, 3))]
             )
@@ -376,6 +401,30 @@ class MultipathModel:
             legs = legs + np.where(ahead < 0.0, BACK_LOBE_LOSS_DB, 0.0)
         loss: F64 = np.where(bounces == 2, 2.0 * legs, legs + direct)
         return loss
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class GhostPaths:
+    """Ghosts before their occlusion loss (``MultipathModel.ghost_paths``).
+
+    ``ghosts``, ``bounces``, ``reflector`` as in ``GhostSet``; ``source`` is each ghost's
+    row in the sources it came from; ``q`` the reflection points and ``p`` the source
+    positions (``(M, 3)``, world) of the reflected legs radar → Q → P, from ``radar_w``.
+    """
+
+    ghosts: Scatterers
+    bounces: NDArray[np.int8]
+    reflector: NDArray[np.int64]
+    source: NDArray[np.intp]
+    radar_w: F64
+    q: F64
+    p: F64
+
+    def rays(self) -> tuple[F64, F64]:
+        """``(2M, 3)`` origins and targets of the legs: radar → Q, then Q → P."""
+        m = self.q.shape[0]
+        origins = np.concatenate([np.broadcast_to(self.radar_w, (m, 3)), self.q])
+        return origins, np.concatenate([self.q, self.p])
 
 
 @dataclass(frozen=True, slots=True, eq=False)

@@ -44,6 +44,18 @@ RCS_FRONTAL_M2 = 0.7
 _REF_STATURE_M = 1.75
 
 
+def _cross(a: F64, b: F64) -> F64:
+    """``np.cross`` of ``(N, 3)`` rows, the same products and differences in the same order
+    (bit for bit), without its axis shuffling (a quarter of its time on small arrays)."""
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    out = np.empty_like(a)
+    np.subtract(a1 * b2, a2 * b1, out=out[:, 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[:, 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[:, 2])
+    return out
+
+
 def sample_capsules(
     a_now: F64,
     b_now: F64,
@@ -121,7 +133,7 @@ def sample_capsules(
         n0[bad] = alt
         n0_len[bad] = np.sqrt((alt * alt).sum(1))
     n0 /= n0_len[:, None]
-    b = np.cross(u, n0)
+    b = _cross(u, n0)
     normal_now = np.cos(phi)[:, None] * n0 + np.sin(phi)[:, None] * b
 
     # The same material point at t - dt: turned back with the heading, re-projected.

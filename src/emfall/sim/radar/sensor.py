@@ -127,18 +127,41 @@ class RadarSensorSim:
         v_s = np.asarray(v_sensor_w, dtype=np.float64).reshape(3)
         p_r = T[:3, 3]
         parts = [actor_scatterers]
-        direct = self.room.attenuation_db(p_r, actor_scatterers.position_w)
-        losses = [2.0 * direct]
+        # One ray cast a frame: the actors' direct rays, the clutter's and the ghosts'
+        # reflected legs (bit for bit what separate casts give; the multipath model draws
+        # no random numbers, so the clutter's draws may come first).
+        clutter = None
+        if self.clutter is not None:
+            clutter, _ = self.clutter.scatterers(p_r, self.rng, occlusion=False)
+        paths = None
         if self.multipath is not None:
-            ghosts = self.multipath.ghosts(
-                p_r, v_s, actor_scatterers, direct_loss_db=direct, boresight_w=T[:3, 1]
+            paths = self.multipath.ghost_paths(p_r, v_s, actor_scatterers)
+        targets = [actor_scatterers.position_w]
+        if clutter is not None:
+            targets.append(clutter.position_w)
+        n_direct = sum(t.shape[0] for t in targets)
+        origins = [np.broadcast_to(p_r, (n_direct, 3))]
+        if paths is not None:
+            leg_origins, leg_targets = paths.rays()
+            origins.append(leg_origins)
+            targets.append(leg_targets)
+        cast = self.room.attenuation_db(np.concatenate(origins), np.concatenate(targets))
+        n_actors = len(actor_scatterers)
+        direct = cast[:n_actors]
+        losses = [2.0 * direct]
+        if paths is not None:
+            assert self.multipath is not None
+            ghosts = self.multipath.finish(
+                paths,
+                direct_loss_db=direct,
+                boresight_w=T[:3, 1],
+                legs_loss_db=cast[n_direct:],
             )
             parts.append(ghosts.scatterers)
             losses.append(ghosts.loss_db)
-        if self.clutter is not None:
-            clutter, clutter_loss = self.clutter.scatterers(p_r, self.rng)
+        if clutter is not None:
             parts.append(clutter)
-            losses.append(clutter_loss)
+            losses.append(2.0 * cast[n_actors:n_direct])
         everything = Scatterers.concat(parts)
         loss = np.concatenate(losses)
         points, labels = self.model.detect(everything, T, v_s, self.rng, extra_loss_db=loss)
