@@ -268,6 +268,7 @@ def _comparison(
             {d.info.seq_id: d.info.activity for d in datas},
             {d.info.seq_id: bool(d.info.meta.get("pet")) for d in datas},
             figures, rng=np.random.default_rng(args.seed), n_boot=200 if quick else 1000,
+            pet_jump={d.info.seq_id: bool(d.pet_jump_off_s) for d in datas},
         )  # fmt: skip
         md += (
             f"\nComparison, ablations ({ablation_splits} splits per type and setting: the "

@@ -100,6 +100,7 @@ def comparison_markdown(
     *,
     rng: np.random.Generator,
     n_boot: int = 500,
+    pet_jump: Mapping[str, bool] | None = None,
 ) -> str:
     """The report's comparison sections (module docstring)."""
     out: list[str] = ["", "# Comparison with the paper's baselines (Table II)", ""]
@@ -153,7 +154,7 @@ def comparison_markdown(
             out.append(f"| {label} | {t.size} | {t.mean():.2f} | {t.sum():.1f} |")
     if ablations:
         out += _ablation_sections(ablations)
-    out += _hard_negative_section(by_method, activity_of, has_pet)
+    out += _hard_negative_section(by_method, activity_of, has_pet, pet_jump or {})
     if groups:
         out += _group_sections(groups, rng=rng, n_boot=n_boot)
     if figures:
@@ -200,18 +201,30 @@ def _hard_negative_section(
     by_method: Mapping[str, Sequence[SplitResult]],
     activity_of: Mapping[str, str],
     has_pet: Mapping[str, bool],
+    pet_jump: Mapping[str, bool],
 ) -> list[str]:
     out = ["", "## Hard negatives", ""]
     out.append(
         "False-alarm rate on the fall-like non-fall activities (pooled over every test set "
-        "of the protocol), and on the non-fall sequences with a pet in the scene (pets jump "
-        "off furniture)."
+        "of the protocol: a sequence drawn into several test sets counts each time), on the "
+        "non-fall sequences in which a pet jumps off furniture (the simulator's truth; "
+        "EM-Fall watches the whole sequence, the baselines the 3 s event window, which "
+        "holds about half of these jumps), and on every non-fall sequence with a pet."
     )
     methods = list(by_method)
     out += ["", "| Activity | sequences tested | " + " | ".join(
         METHOD_NAMES.get(m, m) for m in methods) + " |"]  # fmt: skip
     out.append("|---|---|" + "---|" * len(methods))
-    keys = [(k, HARD_NEGATIVES[k]) for k in HARD_NEGATIVES] + [("__pet__", "with a pet")]
+    keys = [(k, HARD_NEGATIVES[k]) for k in HARD_NEGATIVES]
+    keys += [("__jump__", "a pet jumping off furniture"), ("__pet__", "with a pet (any)")]
+
+    def selected(key: str, seq_id: str, activity: str) -> bool:
+        if key == "__pet__":
+            return has_pet.get(seq_id, False)
+        if key == "__jump__":
+            return pet_jump.get(seq_id, False)
+        return activity_of.get(seq_id, activity) == key
+
     for key, title in keys:
         cells = []
         n_seen = 0
@@ -220,10 +233,8 @@ def _hard_negative_section(
                 o
                 for r in by_method[m]
                 for o in r.outcomes
-                if not o.is_fall
-                and (has_pet.get(o.seq_id, False) if key == "__pet__" else
-                     activity_of.get(o.seq_id, o.activity) == key)
-            ]  # fmt: skip
+                if not o.is_fall and selected(key, o.seq_id, o.activity)
+            ]
             n_seen = max(n_seen, len(outs))
             cells.append(_pct(float(np.mean([o.predicted for o in outs]))) if outs else "—")
         if n_seen:

@@ -52,6 +52,8 @@ class SequenceTracks:
         ``(F, 2)`` truth centre of the main subject in {W} (NaN when absent).
     t_impact_s
         Truth impact time of the fall (NaN for non-fall sequences).
+    pet_jump_off_s
+        Truth: times a pet starts jumping off furniture (empty without a pet or recording).
     """
 
     info: Any
@@ -60,6 +62,7 @@ class SequenceTracks:
     drop: NDArray[np.bool_]
     subject_xy: NDArray[np.float64]
     t_impact_s: float
+    pet_jump_off_s: tuple[float, ...] = ()
 
 
 def _subject_xy(seq: Any) -> NDArray[np.float64]:
@@ -70,6 +73,23 @@ def _subject_xy(seq: Any) -> NDArray[np.float64]:
     out[main["frame"], 0] = main["cx"]
     out[main["frame"], 1] = main["cy"]
     return out
+
+
+def _pet_jump_off_s(seq: Any) -> tuple[float, ...]:
+    """Frame times at which a pet (object kind != person) starts a ``jump_off`` clip."""
+    obj = seq.arrays["objects"]
+    vocab = [str(a) for a in seq.arrays.get("activity_vocab", ())]
+    if "jump_off" not in vocab:
+        return ()
+    code = vocab.index("jump_off")
+    t = np.asarray(seq.timestamp_s, dtype=np.float64)
+    out: list[float] = []
+    for oid in np.unique(obj["object_id"][obj["kind"] != 0]):
+        rows = obj[(obj["object_id"] == oid)]
+        jumping = rows["activity"] == code
+        starts = jumping & ~np.concatenate(([False], jumping[:-1]))
+        out += [float(t[f]) for f in rows["frame"][starts]]
+    return tuple(sorted(out))
 
 
 def sequence_config(info: Any, config: EmfallConfig) -> EmfallConfig:
@@ -111,6 +131,7 @@ def sequence_tracks(seq: Any, config: EmfallConfig, source: TrackSource) -> Sequ
         drop=np.asarray(seq.drop, dtype=bool),
         subject_xy=_subject_xy(seq),
         t_impact_s=t_impact,
+        pet_jump_off_s=_pet_jump_off_s(seq),
     )
 
 
