@@ -140,8 +140,8 @@ def perceive_sim(base: EmfallConfig, seed: int, log: Any) -> list[Item]:
 def score(items: list[Item], detector: FallDetector, lag: float, fov: float) -> dict[str, Any]:
     thr = detector.config.mlp.threshold
     scores: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
-    rec_fall: list[bool] = []
-    rec_neg: list[bool] = []
+    rec_fall: list[float] = []
+    rec_neg: list[float] = []
     for it in items:
         detector.reset()
         h, tilt, _period = it.mount
@@ -158,10 +158,10 @@ def score(items: list[Item], detector: FallDetector, lag: float, fov: float) -> 
                 continue
             y = np.ones(int(sel.sum()), dtype=bool)
             scores.setdefault(it.variant, []).append((p[sel], y))
-            rec_fall.append(bool(np.max(p[sel]) >= thr))
+            rec_fall.append(float(np.max(p[sel])))
         else:
             scores.setdefault(it.variant, []).append((p, np.zeros(p.shape[0], dtype=bool)))
-            rec_neg.append(bool(np.max(p) >= thr) if p.size else False)
+            rec_neg.append(float(np.max(p)) if p.size else 0.0)
 
     def summary(rows: list[tuple[np.ndarray, np.ndarray]]) -> dict[str, Any]:
         pp = np.concatenate([r[0] for r in rows])
@@ -182,8 +182,30 @@ def score(items: list[Item], detector: FallDetector, lag: float, fov: float) -> 
     return {
         "overall": summary(every),
         "by_variant": {k: summary(v) for k, v in sorted(scores.items())},
-        "falls_reaching_thr": round(float(np.mean(rec_fall)), 3) if rec_fall else None,
-        "non_falls_firing_D": round(float(np.mean(rec_neg)), 3) if rec_neg else None,
+        "falls_reaching_thr": round(float(np.mean(np.array(rec_fall) >= thr)), 3)
+        if rec_fall
+        else None,
+        "non_falls_firing_D": round(float(np.mean(np.array(rec_neg) >= thr)), 3)
+        if rec_neg
+        else None,
+        # per recording: the drop window's peak (falls) against the whole recording's peak
+        # (non-falls), i.e. how well D alone could veto a non-fall
+        "recording_auroc": round(
+            float(
+                roc_auc_score(
+                    np.r_[np.ones(len(rec_fall)), np.zeros(len(rec_neg))], np.r_[rec_fall, rec_neg]
+                )
+            ),
+            3,
+        )
+        if rec_fall and rec_neg
+        else None,
+        # the share of non-falls D lets through at the threshold that keeps 95 % of falls
+        "non_falls_firing_at_95pct_falls": round(
+            float(np.mean(np.array(rec_neg) >= np.percentile(rec_fall, 5.0))), 3
+        )
+        if rec_fall and rec_neg
+        else None,
         "threshold": thr,
     }
 

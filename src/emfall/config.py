@@ -619,6 +619,9 @@ class MlpConfig:
     #: by the track's standing height ([inference.rule] standing_window_s, standing_min_m);
     #: "none" reads them raw. A model file carries its own.
     normalise: Literal["none", "standing"] = "standing"
+    #: Training positives are the frames whose time minus label_delay_s lies in the drop
+    #: phase (s): the features pool the last height_window_s, so they see a descent late.
+    label_delay_s: float = 0.25
     #: Altered copies of every training track (emfall.eval.training): 0 = none.
     augment_copies: int = 3
     #: Height scale drawn from [augment_scale_min, augment_scale_max] per copy.
@@ -626,6 +629,9 @@ class MlpConfig:
     augment_scale_max: float = 1.3
     #: Height offset drawn from [-augment_offset_m, augment_offset_m] per copy (m).
     augment_offset_m: float = 0.15
+    #: Per-point height noise: Gaussian of a standard deviation drawn from
+    #: [0, augment_noise_m] per copy (m): the spread of sparse real clouds.
+    augment_noise_m: float = 0.0
     #: Each point kept with a probability drawn from [augment_keep_min, 1] per copy.
     augment_keep_min: float = 0.25
     #: A share of frames drawn from [0, augment_empty_max] emptied per copy.
@@ -634,10 +640,12 @@ class MlpConfig:
     augment_stride_share: float = 0.5
 
     def __post_init__(self) -> None:
+        _in_range("label_delay_s", self.label_delay_s, 0.0, 5.0)
         _in_range("augment_copies", self.augment_copies, 0, 100)
         _in_range("augment_scale_min", self.augment_scale_min, 0.1, 10.0)
         _in_range("augment_scale_max", self.augment_scale_max, self.augment_scale_min, 10.0)
         _in_range("augment_offset_m", self.augment_offset_m, 0.0, 2.0)
+        _in_range("augment_noise_m", self.augment_noise_m, 0.0, 2.0)
         _in_range("augment_keep_min", self.augment_keep_min, 0.0, 1.0)
         _in_range("augment_empty_max", self.augment_empty_max, 0.0, 1.0)
         _in_range("augment_stride_share", self.augment_stride_share, 0.0, 1.0)

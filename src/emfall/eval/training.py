@@ -1,8 +1,9 @@
 """Training rows and models from dataset sequences (paper Sec. III-C and IV-A).
 
-Positives: the drop-phase frames (dataset ``drop``) of the main subject's track in fall
-sequences; negatives: every frame of every followed track in non-fall sequences. Other
-frames of fall sequences are not used (the paper's labelling). Features come from the tracks
+Positives: the drop-phase frames (dataset ``drop``, delayed by ``[inference.mlp]
+label_delay_s`` onto the features' clock) of the main subject's track in fall sequences;
+negatives: every frame of every followed track in non-fall sequences. Other frames of fall
+sequences are not used (the paper's labelling). Features come from the tracks
 perception produced (``tracks.pipeline_tracks``), computed exactly as the online detector
 computes them: a track is followed from its first human, non-tentative frame on.
 
@@ -16,7 +17,9 @@ what the simulator drew:
 
 - heights scaled by ``U(augment_scale_min, augment_scale_max)`` and shifted by
   ``U(-augment_offset_m, augment_offset_m)`` (a radar's height bias, its mount and tilt
-  error, a taller or shorter person), points and centre alike;
+  error, a taller or shorter person), points and centre alike, and each point's height
+  jittered by a Gaussian of a standard deviation ``U(0, augment_noise_m)`` (the spread of
+  sparse real clouds);
 - each point kept with probability ``U(augment_keep_min, 1)`` and a share
   ``U(0, augment_empty_max)`` of the frames emptied (sparse 1-5 point clouds, the empty
   frames of 3D People Tracking after a fall);
@@ -108,6 +111,8 @@ def augment_series(
     offset = rng.uniform(-mlp.augment_offset_m, mlp.augment_offset_m)
     xyz[:, 2] = xyz[:, 2] * scale + offset
     centre[:, 2] = centre[:, 2] * scale + offset
+    noise = rng.uniform(0.0, mlp.augment_noise_m)
+    xyz[:, 2] += rng.normal(0.0, noise, xyz.shape[0])
     keep_p = rng.uniform(mlp.augment_keep_min, 1.0)
     empty_share = rng.uniform(0.0, mlp.augment_empty_max)
     frame_of = np.repeat(np.arange(frames.shape[0]), counts)
@@ -141,7 +146,11 @@ def training_rows(
             if data.info.is_fall:
                 centre = np.array([tr.state[:2] for tr in trs]).reshape(-1, 2)
                 near = np.hypot(*(centre - data.subject_xy[idx]).T) <= radius_m
-                label: NDArray[np.bool_] | None = data.drop[idx] & near
+                drop = data.drop
+                if mlp.label_delay_s > 0.0:
+                    j = np.searchsorted(data.t, data.t - mlp.label_delay_s, side="right") - 1
+                    drop = np.where(j >= 0, data.drop[np.maximum(j, 0)], False)
+                label: NDArray[np.bool_] | None = drop[idx] & near
             else:
                 label = None
             base = series_from_tracks(trs, mode)

@@ -165,7 +165,7 @@ class FallDetector:
         rule = config.rule
         self._keep_s = rule.pre_window_s + rule.episode_gap_s + rule.verification_s + 1.0
         windows = [rule.standing_window_s]
-        windows += [m.standing_window_s for m in models.values() if m.normalised]
+        windows += [m.standing_window_s for m in models.values() if getattr(m, "normalised", False)]
         self._heights_keep_s = max(windows) + self._keep_s
         self._threshold = config.mlp.threshold
         #: Every judged candidate: ``(track_id, t_f, score, fall, stage values)``.
