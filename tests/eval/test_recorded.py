@@ -200,6 +200,26 @@ def test_ti_capture_with_a_label(tmp_path: Path) -> None:
     assert np.diff(seq.timestamp_s) == pytest.approx(np.full(5, 0.1))
 
 
+def test_unlabelled_3dpt_capture_period_comes_from_the_config(tmp_path: Path) -> None:
+    """A 3D People Tracking capture records no time and its label gives no period:
+    ``emfall evaluate`` / ``train`` must time it with the config's ``radar.frame_period_s``
+    (a 100 ms capture read at the replay's fixed 55 ms puts its fall 45 % too early)."""
+    from emfall.config import EmfallConfig, load_config_dict
+    from emfall.eval.data import load_dataset, load_sequence_tracks
+    from emfall.io.ti import encode_frame
+
+    fs = frames(6)
+    (tmp_path / "cap.bin").write_bytes(b"".join(encode_frame(f, demo="3dpt") for f in fs))
+    label(tmp_path / "cap.bin", label="non_fall")
+    seq = load_dataset(tmp_path, default_period_s=0.1)[0]
+    assert np.diff(seq.timestamp_s) == pytest.approx(np.full(5, 0.1))
+    cfg = load_config_dict({"radar": {"frame_period_s": 0.1}})
+    (tracks,) = load_sequence_tracks(tmp_path, cfg)
+    assert np.diff(tracks.t) == pytest.approx(np.full(5, 0.1))
+    (tracks,) = load_sequence_tracks(tmp_path, EmfallConfig())
+    assert np.diff(tracks.t) == pytest.approx(np.full(5, EmfallConfig().radar.frame_period_s))
+
+
 def test_mcap_recording_with_odometry(tmp_path: Path) -> None:
     from emfall.io.recording import McapRecorder
 

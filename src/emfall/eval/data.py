@@ -15,17 +15,21 @@ TrackSourceName = Literal["pipeline", "oracle"]
 ProgressFn = Callable[[Iterable[Any], int], Iterable[Any]]
 
 
-def load_dataset(root: str | Path) -> Any:
+def load_dataset(root: str | Path, *, default_period_s: float | None = None) -> Any:
     """The dataset at ``root``: EM-Fall-Home-sim (``SimDataset``) when it has a
     ``manifest.json``, otherwise a directory of labelled recordings
-    (``emfall.eval.recorded.RecordedDataset``); raises ``DatasetError``."""
+    (``emfall.eval.recorded.RecordedDataset``); raises ``DatasetError``.
+
+    ``default_period_s``: recordings only, the frame period of raw 3D People Tracking
+    captures (no CPU-cycle time) whose label gives none; pass the config's
+    ``radar.frame_period_s``."""
     from emfall.sim.scenes.dataset import load
 
     root = Path(root)
     if root.is_dir() and not (root / "manifest.json").exists():
         from emfall.eval.recorded import load_recorded
 
-        return load_recorded(root)
+        return load_recorded(root, default_period_s=default_period_s)
     return load(root)
 
 
@@ -61,7 +65,7 @@ def load_sequence_tracks(
     ``thin`` (pipeline tracks only): an ``emfall.eval.sparse.ThinningSpec``; each cloud is
     thinned (seeded per sequence) before perception.
     """
-    ds = load_dataset(root)
+    ds = load_dataset(root, default_period_s=config.radar.frame_period_s)
     if tracks == "oracle" and not hasattr(ds, "manifest"):
         from emfall.errors import DatasetError
 

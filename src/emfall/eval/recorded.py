@@ -24,7 +24,8 @@ A label (``<file>.label.json`` next to the recording, or a row of ``labels.csv``
                                    # otherwise)
 
 Recordings are read with ``emfall.io.replay.open_source`` (MCAP and raw TI captures; the TI
-capture's frame period comes from the label's ``frame_period_s`` or the config) or
+capture's frame period comes from the label's ``frame_period_s``, else the capture's CPU-cycle
+time, else the config's ``radar.frame_period_s``) or
 ``emfall.eval.recorded_formats`` (NPZ, CSV). Robot poses come from ``/robot/odom`` in an MCAP
 or ``T_WR`` in an NPZ; a recording without them is a fixed radar (identity pose).
 
@@ -237,7 +238,10 @@ def _align_states(times: NDArray[np.float64], states: list[RobotState]) -> list[
 
 
 def _read_recording(
-    path: Path, label: SequenceLabel, frame_period_s: float | None
+    path: Path,
+    label: SequenceLabel,
+    frame_period_s: float | None,
+    default_period_s: float | None = None,
 ) -> tuple[list[RadarFrame], list[RobotState]]:
     suffix = path.suffix.lower()
     if suffix == ".npz":
@@ -254,7 +258,7 @@ def _read_recording(
     from emfall.io.replay_mcap import mcap_topics, read_odometry
 
     period = label.frame_period_s or frame_period_s
-    frames = list(open_source(path, frame_period_s=period))
+    frames = list(open_source(path, frame_period_s=period, default_period_s=default_period_s))
     odom: list[RobotState] = []
     if suffix == ".mcap" and "/robot/odom" in mcap_topics(path):
         odom = list(read_odometry(path))
@@ -271,11 +275,13 @@ class RecordedDataset:
         labels: list[SequenceLabel],
         *,
         frame_period_s: float | None = None,
+        default_period_s: float | None = None,
     ) -> None:
         self.root = root
         self.files = files
         self.labels = labels
         self.frame_period_s = frame_period_s
+        self.default_period_s = default_period_s
         self.sequences: list[SequenceInfo] = [
             self._info(f, lab) for f, lab in zip(files, labels, strict=True)
         ]
@@ -313,7 +319,9 @@ class RecordedDataset:
     def __getitem__(self, index: int) -> RecordedSequence:
         path, label = self.files[index], self.labels[index]
         try:
-            frames, states = _read_recording(path, label, self.frame_period_s)
+            frames, states = _read_recording(
+                path, label, self.frame_period_s, self.default_period_s
+            )
         except EmfallError as exc:
             raise DatasetError(f"recording {path}: {exc}") from exc
         if not frames:
@@ -345,7 +353,12 @@ def _with_window(info: SequenceInfo, window: tuple[float, float]) -> SequenceInf
     return replace(info, event_window_s=window)
 
 
-def load_recorded(root: str | Path, *, frame_period_s: float | None = None) -> RecordedDataset:
+def load_recorded(
+    root: str | Path,
+    *,
+    frame_period_s: float | None = None,
+    default_period_s: float | None = None,
+) -> RecordedDataset:
     """Open a directory of labelled recordings (module docstring).
 
     Parameters
@@ -355,6 +368,10 @@ def load_recorded(root: str | Path, *, frame_period_s: float | None = None) -> R
     frame_period_s
         Frame period of raw TI captures without one in their label (s); ``None`` = the
         capture's own timing (see ``emfall.io.replay``).
+    default_period_s
+        Frame period (s) for frames of raw TI captures that carry no CPU-cycle time (3D
+        People Tracking) when neither the label nor ``frame_period_s`` gives one: pass the
+        config's ``radar.frame_period_s`` (``None`` = the replay's fixed default).
 
     Raises
     ------
@@ -401,4 +418,6 @@ def load_recorded(root: str | Path, *, frame_period_s: float | None = None) -> R
         raise DatasetError(
             f"{root} holds no recordings ({', '.join(RECORDING_SUFFIXES)}) with labels"
         )
-    return RecordedDataset(root, files, labels, frame_period_s=frame_period_s)
+    return RecordedDataset(
+        root, files, labels, frame_period_s=frame_period_s, default_period_s=default_period_s
+    )
