@@ -239,8 +239,8 @@ def _opt_num(d: dict[str, Any], key: str) -> float | None:
     return float(v)
 
 
-def parse_reply(text: str) -> LlmReply:
-    """Parse the model's text (tolerates code fences around the object)."""
+def _reply_object(text: str) -> tuple[dict[str, Any], ActionKind]:
+    """The reply's JSON object and its decision (code fences around it tolerated)."""
     try:
         d = json.loads(_strip_fences(text))
     except json.JSONDecodeError as exc:
@@ -252,6 +252,12 @@ def parse_reply(text: str) -> LlmReply:
     decision = d.get("decision")
     if decision not in ACTION_KINDS:
         raise ReplyError(f"reply decision must be one of {ACTION_KINDS}; got {decision!r}")
+    return d, decision
+
+
+def parse_reply(text: str) -> LlmReply:
+    """Parse the model's text (tolerates code fences around the object)."""
+    d, decision = _reply_object(text)
     tid = d.get("track_id")
     if tid is not None and (isinstance(tid, bool) or not isinstance(tid, int | float)):
         raise ReplyError(f"reply key 'track_id' must be an integer or null; got {tid!r}")
@@ -470,17 +476,7 @@ def compact_system_prompt() -> str:
 def parse_compact_reply(text: str) -> LlmReply:
     """Parse a compact reply (:data:`COMPACT_REPLY_SCHEMA`) into an :class:`LlmReply` whose
     other number fields are None."""
-    try:
-        d = json.loads(_strip_fences(text))
-    except json.JSONDecodeError as exc:
-        raise ReplyError(
-            f"reply is not JSON ({exc.msg} at char {exc.pos}): {text[:80]!r}"
-        ) from None
-    if not isinstance(d, dict):
-        raise ReplyError(f"reply must be a JSON object; got {type(d).__name__}")
-    decision = d.get("decision")
-    if decision not in ACTION_KINDS:
-        raise ReplyError(f"reply decision must be one of {ACTION_KINDS}; got {decision!r}")
+    d, decision = _reply_object(text)
     tid = d.get("id")
     if tid is not None and (isinstance(tid, bool) or not isinstance(tid, int)):
         raise ReplyError(f"reply key 'id' must be an integer or null; got {tid!r}")
