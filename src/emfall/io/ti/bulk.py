@@ -6,12 +6,13 @@ When a ``feed`` brings many frames, the stream hands the run of *clean* frames �
 followed directly by the next frame's magic word — to :func:`decode_run`, which
 
 1. finds every magic word of the buffer in one comparison over a strided uint64 view,
-2. reads all headers at once and walks the TLV tables column by column (TLV 0 of every
-   frame, then TLV 1, ...), applying the same checks as
-   :func:`~emfall.io.ti.validate.scan_sdk_frame`,
+2. reads all headers at once (one gather of 48 bytes a frame, which also gives the legacy
+   checksum words) and walks the TLV tables column by column (TLV 0 of every frame, then
+   TLV 1, ...), applying the same checks as :func:`~emfall.io.ti.validate.scan_sdk_frame`,
 3. gathers every payload type (points, targets, heights, TLV 1011, presence, profiles,
    stats, temperature) of the run with one fancy index each, and
-4. builds the ``RadarFrame`` values, each holding read-only slices of the shared arrays.
+4. builds the ``RadarFrame`` values, each holding read-only slices of the shared arrays
+   (frames without a TLV share one empty array instead of an empty slice each).
 
 It accepts a frame only when the per-frame path would accept it with the same result:
 frames of a layout other than a known SDK 3.x one (legacy, xWR1443, a version/platform pair
@@ -19,12 +20,18 @@ not seen yet), frames that pass the legacy checksum, frames cut short, incomplet
 anything that fails a check end the run, and the per-frame path takes over from there (so
 its error messages and counters are unchanged). ``tests/io/test_ti_bulk.py`` checks that
 both paths give identical frames and counters.
+
+Cost (``benchmarks/io.py``, 0-10-point frames in 64 KiB feeds): a fixed part per run (about
+60 numpy calls of a few microseconds each, whatever the run's length) and a per-frame part
+that is plain Python — the ``RadarFrame`` itself (18 slot stores), one slice per non-empty
+array and a few list items. Numpy structured-dtype operations are avoided where a ``V<n>``
+gather and a view do the same (a structured gather copies field by field, ~10x slower).
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from itertools import repeat
 from typing import Any, Final
 
@@ -33,10 +40,10 @@ from numpy.typing import NDArray
 
 from emfall.io.ti import wire
 from emfall.io.ti.batch import track_ids
-from emfall.io.ti.decode import NO_HEIGHTS, NO_TRACKS, oob_points
-from emfall.io.ti.points import compressed_points, tracks_from_wire
+from emfall.io.ti.decode import NO_HEIGHTS, NO_POINTS, NO_TRACKS, oob_points
+from emfall.io.ti.points import points_from_compressed, tracks_from_wire
 from emfall.io.ti.validate import SIZE_RULES
-from emfall.types import HEIGHT_DTYPE, POINT_DTYPE, RadarFrame, _trusted_radar_frame
+from emfall.types import HEIGHT_DTYPE, RadarFrame, _RadarFrameSlots
 
 __all__ = ["ChunkIndex", "Run", "at_every_byte", "decode_run"]
 
@@ -50,12 +57,16 @@ MAX_RUN_BYTES_PER_FRAME: Final[int] = 1024
 MAX_RUN_TLVS: Final[int] = 32
 _HEADER: Final = wire.HEADER_SIZE
 _ALIGN_MASK: Final = wire.PACKET_ALIGN - 1
-_WORDS24: Final = np.dtype(("<u2", (24,)))
+#: The first 48 bytes of a frame as 12 uint32 words: the SDK header (words 2-9) and, viewed
+#: as 24 uint16 words, what the legacy checksum sums.
+_WORDS12: Final = np.dtype(("<u4", (12,)))
 _UNITS5: Final = np.dtype(("<f4", (5,)))
-_TLV_PAIR: Final = np.dtype(("<u4", (2,)))
 _V4: Final = np.dtype((np.void, 4))
-_V8: Final = np.dtype((np.void, 8))
 _V16: Final = np.dtype((np.void, 16))
+_U1: Final = np.dtype(np.uint8)
+_U2: Final = np.dtype("<u2")
+_U4: Final = np.dtype("<u4")
+_TARGET_VOID: Final = np.dtype((np.void, wire.TARGET_DTYPE.itemsize))
 #: The TLV types the decoder reads, sorted; their index is the row in ``_Table``.
 _DECODED: Final = np.array(
     sorted(
@@ -78,8 +89,38 @@ _DECODED: Final = np.array(
 _ROW: Final = {int(t): i for i, t in enumerate(_DECODED)}
 _UNKNOWN_ROW: Final = len(_DECODED)
 _UNUSED_ROW: Final = len(_DECODED) + 1
+_ROWS: Final = _UNUSED_ROW + 1
+#: Search keys for the row of a TLV type: -1 marks a table cell past a frame's last TLV
+#: (types are uint32, never negative), then the decoded types; ``_KEY_ROW`` is their row.
+_KEYS: Final = np.concatenate([[-1], _DECODED]).astype(np.int64)
+_KEY_ROW: Final = np.array([_UNUSED_ROW, *range(len(_DECODED))], np.int64)
+#: Row codes of a TLV table packed 4 bits a TLV into one int64 (the table's signature);
+#: tables of more TLVs, or with unknown types, are told apart by their bytes instead.
+_SIGNATURE_TLVS: Final[int] = 15
+_SHIFTS: Final = (4 * np.arange(_SIGNATURE_TLVS, dtype=np.int64))[:, None]
+#: Size rules by row: ``(row, lo, step)``; a length is valid iff ``length >= lo`` and
+#: ``(length - lo) % step == 0`` (``validate.SIZE_RULES``).
+_RULES: Final = tuple((_ROW[t], lo, step) for t, (lo, step) in SIZE_RULES.items())
 _I64 = NDArray[np.int64]
 _BOOL = NDArray[np.bool_]
+
+# The run's arrays are small (a few hundred frames), so a numpy call costs its overhead, not
+# its work: the reductions below are the cheapest spellings (``ndarray.all`` / ``any`` /
+# ``sum`` go through Python wrappers and cost 3-8x ``count_nonzero`` / ``add.reduce``).
+_count: Final = np.count_nonzero
+_accumulate: Final = np.add.accumulate
+_reduce: Final = np.add.reduce
+_or_reduce: Final = np.logical_or.reduce
+
+
+def _all(mask: _BOOL) -> bool:
+    return bool(_count(mask) == mask.size)
+
+
+def _where(mask: NDArray[Any]) -> _I64:
+    """Indices where ``mask`` (or an int array) is non-zero."""
+    where: _I64 = mask.nonzero()[0]
+    return where
 
 
 def at_every_byte(chunk: bytes, dtype: np.dtype[Any] | str) -> NDArray[Any]:
@@ -99,28 +140,45 @@ def at_every_byte(chunk: bytes, dtype: np.dtype[Any] | str) -> NDArray[Any]:
 class ChunkIndex:
     """One ``feed`` call's buffer as bytes, with the positions of all its magic words."""
 
-    __slots__ = ("chunk", "header", "magic", "size")
+    __slots__ = ("_views", "chunk", "magic", "size", "u64")
 
     def __init__(self, chunk: bytes) -> None:
         self.chunk = chunk
         self.size = len(chunk)
+        #: The uint64 at every byte offset (TLV headers: type in the low word).
+        self.u64 = at_every_byte(chunk, "<u8")
         #: Byte offsets of every magic word (the word cannot overlap itself): candidates at
         #: its first byte, then the whole word compared.
-        first = np.flatnonzero(np.frombuffer(chunk, np.uint8, max(len(chunk) - 7, 0)) == 2)
-        self.magic: _I64 = first[at_every_byte(chunk, "<u8")[first] == _MAGIC_U64]
-        self.header = at_every_byte(chunk, wire.HEADER_DTYPE)
+        first = _where(np.frombuffer(chunk, np.uint8, max(len(chunk) - 7, 0)) == 2)
+        self.magic: _I64 = first[self.u64[first] == _MAGIC_U64]
+        #: ``V<size>`` records at every byte offset, by size (made once per size).
+        self._views: dict[int, NDArray[np.void]] = {}
 
-    def records(self, dtype: np.dtype[Any] | str, at: _I64) -> NDArray[Any]:
+    def records(self, dtype: np.dtype[Any], at: _I64) -> NDArray[Any]:
         """The records of ``dtype`` at byte offsets ``at`` (a copy).
 
         Gathered as opaque ``V<size>`` items (one memcpy each; a structured dtype would be
         copied field by field), then viewed as ``dtype``.
         """
-        dt = np.dtype(dtype)
-        raw = at_every_byte(self.chunk, np.dtype((np.void, dt.itemsize)))[at]
-        if dt.shape:
-            return raw.view(dt.base).reshape(-1, *dt.shape)
-        return raw.view(dt)
+        size = dtype.itemsize
+        view = self._views.get(size)
+        if view is None:
+            view = self._views[size] = at_every_byte(self.chunk, _VOID[size])
+        raw = view[at]
+        if dtype.shape:
+            return raw.view(dtype.base).reshape(at.size, dtype.shape[0])
+        return raw.view(dtype)
+
+
+class _VoidDtypes(dict[int, np.dtype[np.void]]):
+    """``V<size>`` dtypes by size, made on first use."""
+
+    def __missing__(self, size: int) -> np.dtype[np.void]:
+        dtype = self[size] = np.dtype((np.void, size))
+        return dtype
+
+
+_VOID: Final = _VoidDtypes()
 
 
 class Run:
@@ -153,110 +211,120 @@ class Run:
 
 def _prefix(ok: _BOOL) -> int:
     """Length of the leading run of ``True``."""
-    bad = np.flatnonzero(~ok)
-    return int(bad[0]) if bad.size else int(ok.size)
+    if not ok.size:
+        return 0
+    k = int(ok.argmin())
+    return k if not ok[k] else int(ok.size)
 
 
 def _ragged(starts: _I64, counts: _I64, size: int) -> _I64:
     """Byte offsets ``starts[f] + size * j`` for ``j < counts[f]``, frame after frame."""
-    before = np.cumsum(counts) - counts
-    return np.repeat(starts - size * before, counts) + size * np.arange(int(counts.sum()))
+    if not counts.size or np.maximum.reduce(counts) <= 1:  # one row a frame at most
+        picked: _I64 = starts[counts.astype(bool)]
+        return picked
+    before = _accumulate(counts) - counts
+    offsets: _I64 = np.repeat(starts - size * before, counts)
+    return offsets + size * np.arange(offsets.size)
 
 
-def _slices(array: NDArray[Any], counts: _I64, present: _BOOL | None = None) -> list[Any]:
-    """Each frame's rows of ``array`` (a read-only slice; empty for a frame without the TLV),
-    or ``None`` where ``present`` is False."""
-    ends = np.cumsum(counts).tolist()
-    out: list[Any] = list(map(array.__getitem__, map(slice, [0, *ends[:-1]], ends)))
-    if present is not None:
-        for i in np.flatnonzero(~present).tolist():
-            out[i] = None
+def _slices(array: NDArray[Any], counts: _I64, empty: Any, has: _BOOL | None = None) -> list[Any]:
+    """Each frame's rows of ``array`` (read-only slices, one after the other).
+
+    A frame with no rows gets ``empty`` (one shared array: an empty slice costs as much as
+    a full one), or ``None`` where ``has`` (the frame carries the TLV) is False.
+    """
+    if has is None:
+        out: list[Any] = [empty] * counts.size
+    else:
+        out = [None] * counts.size
+        for i in _where(has & (counts == 0)).tolist():
+            out[i] = empty
+    nonzero = _where(counts)
+    if not nonzero.size:
+        return out
+    sizes = counts[nonzero]
+    size = int(sizes[0])
+    if _all(sizes == size):
+        # the same count in every frame that has rows (one person, one track): the rows of a
+        # 2-D view, which iterating hands out at half the cost of a slice
+        for i, rows in zip(nonzero.tolist(), array.reshape(-1, size), strict=True):
+            out[i] = rows
+        return out
+    ends = _accumulate(sizes)
+    for i, a, b in zip(nonzero.tolist(), (ends - sizes).tolist(), ends.tolist(), strict=True):
+        out[i] = array[a:b]
     return out
-
-
-def _header_ok(
-    index: ChunkIndex,
-    heads: _I64,
-    nxt: _I64,
-    hdr: NDArray[np.void],
-    max_frame_bytes: int,
-    layouts: dict[int, str] | None,
-) -> _BOOL:
-    """Which frames pass the header checks of the per-frame path as SDK 3.x frames."""
-    total = hdr["total_packet_len"].astype(np.int64)
-    num_tlvs = hdr["num_tlvs"].astype(np.int64)
-    ok: _BOOL = (
-        (nxt == heads + total)
-        & (total <= max_frame_bytes)
-        & (total >= 64)
-        & ((total & _ALIGN_MASK) == 0)
-        & (num_tlvs <= MAX_RUN_TLVS)
-        & (_HEADER + 8 * num_tlvs <= total)
-    )
-    if layouts is not None:
-        keys = (hdr["version"].astype(np.uint64) << np.uint64(32)) | hdr["platform"]
-        if (keys == keys[0]).all():  # one firmware on the stream: one look-up
-            ok &= layouts.get(int(keys[0])) == "sdk"
-        else:
-            ok &= np.isin(keys, [k for k in np.unique(keys).tolist() if layouts.get(k) == "sdk"])
-        # as FrameStream._validate: a header passing the legacy checksum is tried as legacy
-        words = index.records(_WORDS24, heads).sum(axis=1, dtype=np.int64)
-        words = (words & 0xFFFF) + (words >> 16)
-        words = (words & 0xFFFF) + (words >> 16)
-        ok &= words != 0xFFFF
-    return ok
 
 
 class _Table:
     """The frames' TLV tables: types in wire order and, per decoded type, presence,
     payload offset in the buffer and length (rows of ``has`` / ``off`` / ``length``)."""
 
-    __slots__ = ("good", "has", "length", "off", "types", "unknown")
+    __slots__ = ("good", "has", "length", "off", "present", "row", "types", "unknown")
 
     def __init__(self, index: ChunkIndex, heads: _I64, total: _I64, num_tlvs: _I64) -> None:
         k = heads.size
-        width = int(num_tlvs.max())
-        active = num_tlvs[:, None] > np.arange(width)
-        types = np.empty((k, width), np.int64)
-        offs = np.empty((k, width), np.int64)
-        lens = np.empty((k, width), np.int64)
-        pos = np.full(k, _HEADER, np.int64)
+        width = int(np.maximum.reduce(num_tlvs))
+        # column j: the j-th TLV of every frame (past a frame's last TLV: type -1, length 0)
+        types = np.empty((width, k), np.int64)
+        lens = np.empty((width, k), np.int64)
+        offs = np.empty((width, k), np.int64)
+        pos = heads + _HEADER
+        u64 = index.u64
         limit = index.size - 8
+        everyone = int(np.minimum.reduce(num_tlvs))  # TLVs every frame has
         for j in range(width):
-            # A header past a frame's end leaves pos > total, which fails below; clipping
+            # A header past a frame's end leaves pos > its end, which fails below; clipping
             # only keeps the gather inside the buffer.
-            raw = index.records(_TLV_PAIR, np.minimum(heads + pos, limit))
-            types[:, j] = raw[:, 0]
-            length = raw[:, 1].astype(np.int64)
-            lens[:, j] = length
-            offs[:, j] = pos
-            pos += np.where(active[:, j], 8 + length, 0)
-        types[~active] = -1
-        lens[~active] = 0
-        offs += heads[:, None] + 8
-        # as validate.scan_sdk_frame: size rules, no type twice, padding to 32 bytes
-        good: _BOOL = (pos <= total) & (((pos + _ALIGN_MASK) & ~_ALIGN_MASK) == total)
-        present = set(np.unique(types).tolist())
-        for tlv_type, (lo, step) in SIZE_RULES.items():
-            if tlv_type in present:
-                rule = types == tlv_type
-                good &= ~(rule & ((lens < lo) | ((lens - lo) % step != 0))).any(axis=1)
-        if width > 1:
-            marked = np.where(active, types, -1 - np.arange(width))
-            marked.sort(axis=1)
-            good &= ~(marked[:, 1:] == marked[:, :-1]).any(axis=1)
-        at = np.minimum(np.searchsorted(_DECODED, types), _UNKNOWN_ROW - 1)
-        row = np.where(_DECODED[at] == types, at, _UNKNOWN_ROW)
-        row[~active] = _UNUSED_ROW
-        frame = np.broadcast_to(np.arange(k)[:, None], row.shape)
-        self.has = np.zeros((_UNUSED_ROW + 1, k), bool)
-        self.off = np.zeros((_UNUSED_ROW + 1, k), np.int64)
-        self.length = np.zeros((_UNUSED_ROW + 1, k), np.int64)
-        self.has[row, frame] = True
-        self.off[row, frame] = offs
-        self.length[row, frame] = lens
-        self.unknown = (row == _UNKNOWN_ROW).sum(axis=1)
+            pair = u64[np.minimum(pos, limit)].view("<u4").reshape(k, 2)
+            types[j] = pair[:, 0]
+            length = lens[j]
+            length[:] = pair[:, 1]
+            np.add(pos, 8, out=offs[j])
+            if j < everyone:
+                pos += length
+                pos += 8
+            else:
+                active = num_tlvs > j
+                types[j][~active] = -1
+                length *= active
+                pos += (length + 8) * active
+        end = pos - heads
+        # as validate.scan_sdk_frame: padding to 32 bytes, size rules, no type twice
+        good: _BOOL = (end <= total) & (((end + _ALIGN_MASK) & ~_ALIGN_MASK) == total)
+        at = np.searchsorted(_KEYS, types)
+        np.minimum(at, _KEYS.size - 1, out=at)
+        row = np.where(_KEYS[at] == types, _KEY_ROW[at], _UNKNOWN_ROW)
+        flat = (row * k + np.arange(k)).ravel()
+        has = np.zeros(_ROWS * k, bool)
+        has[flat] = True
+        off = np.zeros(_ROWS * k, np.int64)
+        off[flat] = offs.ravel()
+        size = np.zeros(_ROWS * k, np.int64)
+        size[flat] = lens.ravel()
+        self.has = has.reshape(_ROWS, k)
+        self.off = off.reshape(_ROWS, k)
+        self.length = size.reshape(_ROWS, k)
+        is_unknown = row == _UNKNOWN_ROW
+        self.unknown = _reduce(is_unknown, axis=0, dtype=np.int64)
+        present = _or_reduce(self.has, axis=1)
+        # a decoded type twice fills one cell: fewer cells than TLVs
+        good &= _reduce(self.has[:_UNKNOWN_ROW], axis=0, dtype=np.int64) + self.unknown == num_tlvs
+        if present[_UNKNOWN_ROW] and width > 1:  # an unknown type twice: compare sorted
+            marked = np.where(is_unknown, types, -1 - np.arange(width)[:, None])
+            marked.sort(axis=0)
+            good &= ~_or_reduce(marked[1:] == marked[:-1], axis=0)
+        self.present = present.tolist()
+        for r, lo, step in _RULES:
+            if self.present[r]:
+                length = self.length[r]
+                if step > 0xFFFFFFFF:  # a fixed size
+                    bad = length != lo
+                else:
+                    bad = (length < lo) | ((length - lo) % step != 0)
+                good &= ~(bad & self.has[r])
         self.types = types
+        self.row = row
         self.good = good
 
     def __call__(self, tlv_type: int) -> tuple[_BOOL, _I64, _I64]:
@@ -264,10 +332,16 @@ class _Table:
         i = _ROW[tlv_type]
         return self.has[i], self.off[i], self.length[i]
 
+    def any(self, tlv_type: int) -> bool:
+        """Whether any frame carries TLV ``tlv_type``."""
+        return bool(self.present[_ROW[tlv_type]])
+
     def cut(self, k: int) -> None:
         """Keep the first ``k`` frames."""
         self.has, self.off, self.length = self.has[:, :k], self.off[:, :k], self.length[:, :k]
-        self.types, self.unknown, self.good = self.types[:k], self.unknown[:k], self.good[:k]
+        self.types, self.row = self.types[:, :k], self.row[:, :k]
+        self.unknown, self.good = self.unknown[:k], self.good[:k]
+        self.present = _or_reduce(self.has, axis=1).tolist()
 
 
 def _homogeneous(index: ChunkIndex, span: _Table, num_obj: _I64) -> tuple[_BOOL, _I64, str]:
@@ -278,22 +352,35 @@ def _homogeneous(index: ChunkIndex, span: _Table, num_obj: _I64) -> tuple[_BOOL,
     (the per-frame path decodes it), so the points decode in one call, as in ``batch``.
     Which TLV holds a frame's points follows ``decode.point_source``.
     """
+    k = num_obj.size
+    ok = np.ones(k, bool)
+    hasc, offc, lenc = span(wire.TLV_COMPRESSED_POINTS)
+    if not span.any(wire.TLV_DETECTED_POINTS):
+        if not span.any(wire.TLV_COMPRESSED_POINTS):
+            return ok, np.zeros(k, np.int64), "none"
+        counts = (lenc - 20) >> 3  # lenc is 20 + 8n where present (size rule), 0 where not
+        counts[counts < 0] = 0
+        first = int((counts > 0).argmax())  # the first frame with points
+        if not counts[first]:
+            return ok, counts, "none"
+        # frames without TLV 1020 read the bytes at offset 0 and are let through
+        units = index.records(_UNITS5, offc).view(np.uint32)
+        ok = np.logical_and.reduce(units == units[first], axis=1) | (counts == 0)
+        return ok, counts, "compressed"
     has1, off1, _ = span(wire.TLV_DETECTED_POINTS)
     has7, _, _ = span(wire.TLV_SIDE_INFO)
-    hasc, offc, lenc = span(wire.TLV_COMPRESSED_POINTS)
     cart = has1 & (num_obj > 0)
     comp = hasc & (lenc > 20)
     compressed = comp & (~cart | (offc > off1))
     cartesian = cart & ~compressed
     counts = np.where(compressed, (lenc - 20) // 8, np.where(cartesian, num_obj, 0))
-    with_points = np.flatnonzero(counts)
-    ok = np.ones(counts.size, bool)
+    with_points = _where(counts)
     if not with_points.size:
         return ok, counts, "none"
     first = int(with_points[0])
     if compressed[first]:
-        units = index.records(_UNITS5, np.where(compressed, offc, offc[first]))
-        same = (units.view(np.uint32) == units[first].view(np.uint32)).all(axis=1)
+        units = index.records(_UNITS5, np.where(compressed, offc, offc[first])).view(np.uint32)
+        same = np.logical_and.reduce(units == units[first], axis=1)
         ok &= ~cartesian & (same | ~compressed)
         return ok, counts, "compressed"
     ok &= ~compressed & (~cartesian | (has7 == has7[first]))
@@ -305,14 +392,15 @@ def _points(
 ) -> tuple[NDArray[np.void], int]:
     """The run's points (read-only, frame after frame) and the number of TLV 1011 sets that
     did not fit (as ``batch.attach_labels`` decides)."""
-    total = int(counts.sum())
+    total = int(_reduce(counts))
     if not total:  # the frames with points may have been cut from the run
         kind = "none"
     if kind == "compressed":
         _, offc, _ = span(wire.TLV_COMPRESSED_POINTS)
-        lead = int(offc[np.flatnonzero(counts)[0]])
-        body = index.records(_V8, _ragged(offc + 20, counts, 8)).tobytes()
-        pts = compressed_points(index.chunk[lead : lead + 20] + body, 0, total)
+        lead = int(offc[_where(counts)[0]])
+        units = np.frombuffer(index.chunk, "<f4", 5, lead)
+        records = index.records(wire.COMPRESSED_POINT_DTYPE, _ragged(offc + 20, counts, 8))
+        pts = points_from_compressed(records, units)
     elif kind != "none":
         _, off1, _ = span(wire.TLV_DETECTED_POINTS)
         xyz = index.records(_V16, _ragged(off1, counts, 16)).tobytes()
@@ -322,58 +410,171 @@ def _points(
             side = index.records(_V4, _ragged(off7, counts, 4)).tobytes()
         pts = oob_points(xyz + side, 0, total, len(xyz) if side else None)
     else:
-        pts = np.empty(0, POINT_DTYPE)
+        pts = NO_POINTS
     mismatches = 0
-    if attach and counts.size > 1:
+    if attach and counts.size > 1 and span.any(wire.TLV_TARGET_INDEX):
         hasi, offi, leni = span(wire.TLV_TARGET_INDEX)
         consecutive = ((frame_number[1:] - frame_number[:-1]) & 0xFFFFFFFF) == 1
         fits = consecutive & (leni[1:] == counts[:-1])
-        mismatches = int((hasi[1:] & ~fits).sum())
-        labelled = np.append(hasi[1:] & fits, False)
-        if labelled[counts > 0].any():
-            lab_counts = np.where(labelled, counts, 0)
-            raw = index.records("u1", _ragged(np.append(offi[1:], 0), lab_counts, 1))
-            rows = _ragged(np.cumsum(counts) - counts, lab_counts, 1)
+        labelled = hasi[1:] & fits
+        mismatches = int(_count(hasi[1:]) - _count(labelled))
+        lab_counts = counts[:-1] * labelled
+        n_labels = int(_reduce(lab_counts))
+        if n_labels:
+            # label j of frame f + 1's TLV 1011 -> point j of frame f
+            before = _accumulate(lab_counts) - lab_counts
+            step = np.arange(n_labels) - np.repeat(before, lab_counts)
+            rows = np.repeat((_accumulate(counts) - counts)[:-1], lab_counts) + step
+            raw = index.records(_U1, np.repeat(offi[1:], lab_counts) + step)
             pts["track_id"][rows] = track_ids(raw)
     pts.flags.writeable = False
     return pts, mismatches
 
 
-def _rows(
-    index: ChunkIndex, span: _Table, tlv_type: int, dtype: np.dtype[Any] | str, absent: Any
-) -> list[Any]:
-    """Each frame's rows of a TLV holding whole ``dtype`` records (``absent`` without it)."""
+def _rows(index: ChunkIndex, span: _Table, tlv_type: int, dtype: Any, absent: Any) -> list[Any]:
+    """Each frame's rows of a TLV holding whole ``dtype`` records: ``absent`` where the
+    frame has none; when ``absent`` is ``None``, an empty array for a frame whose TLV is
+    there but empty."""
     has, off, length = span(tlv_type)
-    if not has.any():
-        return [absent] * has.size
-    size = np.dtype(dtype).itemsize
+    size = dtype.itemsize
     counts = length // size
     rows = index.records(dtype, _ragged(off, counts, size))
     rows.flags.writeable = False
-    return _slices(rows, counts, None if absent is not None else has)
+    if absent is None:
+        return _slices(rows, counts, rows[:0], has)
+    return _slices(rows, counts, absent)
 
 
 def _tracks(index: ChunkIndex, span: _Table) -> list[NDArray[np.void]]:
-    has, off, length = span(wire.TLV_TARGET_LIST)
-    if not has.any():
-        return [NO_TRACKS] * has.size
+    _, off, length = span(wire.TLV_TARGET_LIST)
     size = wire.TARGET_DTYPE.itemsize
     counts = length // size
-    raw = index.records(np.dtype((np.void, size)), _ragged(off, counts, size)).tobytes()
-    tracks = tracks_from_wire(raw, 0, int(counts.sum()))
+    raw = index.records(_TARGET_VOID, _ragged(off, counts, size)).tobytes()
+    tracks = tracks_from_wire(raw, 0, int(_reduce(counts)))
     tracks.flags.writeable = False
-    return _slices(tracks, counts)
+    return _slices(tracks, counts, NO_TRACKS)
 
 
-def _tlv_tuples(types: _I64) -> tuple[list[tuple[int, ...]], set[tuple[int, ...]]]:
+def _tlv_tuples(span: _Table) -> tuple[list[tuple[int, ...]], set[tuple[int, ...]]]:
     """Each frame's TLV types in wire order (one tuple per distinct table, shared), and the
     distinct tuples."""
-    if not types.shape[1]:
-        return [()] * types.shape[0], {()}
-    rows = np.ascontiguousarray(types).view(np.dtype((np.void, 8 * types.shape[1]))).ravel()
+    types, row = span.types, span.row
+    width, k = types.shape
+    if not width:
+        return [()] * k, {()}
+    if width <= _SIGNATURE_TLVS and not span.present[_UNKNOWN_ROW]:
+        # known types only: the row codes, 4 bits each, say which types in which order
+        keys = _reduce(row << _SHIFTS[:width], axis=0).tolist()
+        shared = {}
+        for key in dict.fromkeys(keys):
+            codes = [(key >> (4 * j)) & 15 for j in range(width)]
+            shared[key] = tuple(int(_DECODED[c]) for c in codes if c < _UNKNOWN_ROW)
+        return list(map(shared.__getitem__, keys)), set(shared.values())
+    rows = np.ascontiguousarray(types.T).view(np.dtype((np.void, 8 * width))).ravel()
     _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
-    shared = [tuple(t for t in types[i].tolist() if t >= 0) for i in first.tolist()]
-    return list(map(shared.__getitem__, inverse.ravel().tolist())), set(shared)
+    tables = [tuple(t for t in types[:, i].tolist() if t >= 0) for i in first.tolist()]
+    return list(map(tables.__getitem__, inverse.ravel().tolist())), set(tables)
+
+
+def _build(
+    frame_number: list[int],
+    stamps: list[float],
+    points: list[Any],
+    tracks: Iterable[Any],
+    heights: Iterable[Any],
+    presence: Iterable[int | None],
+    frame_period_s: float | None,
+    target_index: Iterable[Any],
+    platform: Iterable[int],
+    version: Iterable[int],
+    tlv_types: Iterable[tuple[int, ...]],
+    range_profile: Iterable[Any],
+    noise_profile: Iterable[Any],
+    stats: Iterable[Any],
+    temperature: Iterable[Any],
+    time_cpu_cycles: Iterable[int],
+    subframe_number: Iterable[int],
+    unknown_tlvs: Iterable[int],
+) -> list[RadarFrame]:
+    """The run's ``RadarFrame`` values, as ``types._trusted_radar_frame`` builds them (its
+    slot stores inlined: a Python call per frame costs as much as half the stores).
+
+    The arrays are read-only already and of the contract dtypes.
+    """
+    frames: list[Any] = [_RadarFrameSlots() for _ in frame_number]
+    cls = RadarFrame
+    for (
+        frame,
+        number,
+        stamp,
+        pts,
+        trk,
+        hgt,
+        pres,
+        index,
+        plat,
+        ver,
+        types,
+        rp,
+        npf,
+        st,
+        temp,
+        cycles,
+        sub,
+        unknown,
+    ) in zip(
+        frames,
+        frame_number,
+        stamps,
+        points,
+        tracks,
+        heights,
+        presence,
+        target_index,
+        platform,
+        version,
+        tlv_types,
+        range_profile,
+        noise_profile,
+        stats,
+        temperature,
+        time_cpu_cycles,
+        subframe_number,
+        unknown_tlvs,
+        strict=False,  # the constant columns are endless repeats
+    ):
+        frame.frame_number = number
+        frame.timestamp_s = stamp
+        frame.points = pts
+        frame.tracks = trk
+        frame.heights = hgt
+        frame.presence = pres
+        frame.frame_period_s = frame_period_s
+        frame.target_index = index
+        frame.platform = plat
+        frame.version = ver
+        frame.tlv_types = types
+        frame.range_profile = rp
+        frame.noise_profile = npf
+        frame.stats = st
+        frame.temperature = temp
+        frame.time_cpu_cycles = cycles
+        frame.subframe_number = sub
+        frame.unknown_tlvs = unknown
+        frame.__class__ = cls
+    return frames
+
+
+if len(RadarFrame.__slots__) != 18:  # a new RadarFrame field must be set in _build as well
+    raise TypeError(f"bulk._build sets 18 RadarFrame fields; got {RadarFrame.__slots__}")
+
+
+def _column(values: NDArray[Any]) -> Iterable[int]:
+    """A header column as Python ints: one repeated value when all frames agree."""
+    first = values[0]
+    if _all(values == first):
+        return repeat(int(first))
+    return values.tolist()  # type: ignore[no-any-return]
 
 
 def decode_run(
@@ -398,87 +599,132 @@ def decode_run(
     """
     magic = index.magic
     i0 = int(np.searchsorted(magic, start))
-    heads = magic[i0:-1]  # a frame qualifies only when the next magic word follows it
-    if heads.size < MIN_RUN_FRAMES or (index.size - start) > MAX_RUN_BYTES_PER_FRAME * heads.size:
+    n_heads = magic.size - 1 - i0  # a frame qualifies only when the next magic word follows it
+    if n_heads < MIN_RUN_FRAMES or (index.size - start) > MAX_RUN_BYTES_PER_FRAME * n_heads:
         return None  # few or big frames: the per-frame path costs less than the set-up
-    nxt = magic[i0 + 1 :]
-    keep = heads + 64 <= index.size
-    heads, nxt = heads[keep], nxt[keep]
-    if not heads.size or heads[0] != start:
+    # the headers need 64 bytes (the legacy checksum reads 48): magic is sorted, so the
+    # frames starting too late are a suffix
+    stop = i0 + int(np.searchsorted(magic[i0:-1], index.size - 64, "right"))
+    if stop == i0 or int(magic[i0]) != start:
         return None
-    hdr = index.header[heads]
-    k = _prefix(_header_ok(index, heads, nxt, hdr, max_frame_bytes, layouts))
+    heads = magic[i0:stop]
+    total = magic[i0 + 1 : stop + 1] - heads
+    words = index.records(_WORDS12, heads)
+    num_tlvs = words[:, 8].astype(np.int64)
+    # the header checks of the per-frame path for an SDK 3.x frame, and the next magic
+    # word right at its end
+    ok: _BOOL = (
+        (words[:, 3] == total)
+        & (total <= max_frame_bytes)
+        & (total >= 64)
+        & ((total & _ALIGN_MASK) == 0)
+        & (num_tlvs <= MAX_RUN_TLVS)
+        & (_HEADER + 8 * num_tlvs <= total)
+    )
+    if layouts is not None:
+        version, platform = words[:, 2], words[:, 4]
+        v0, p0 = int(version[0]), int(platform[0])
+        if _all(version == v0) and _all(platform == p0):  # one firmware: one look-up
+            if layouts.get(v0 << 32 | p0) != "sdk":
+                return None
+        else:
+            keys = (version.astype(np.uint64) << np.uint64(32)) | platform
+            known = [key for key in np.unique(keys).tolist() if layouts.get(key) == "sdk"]
+            ok &= np.isin(keys, known)
+        # as FrameStream._validate: a header passing the legacy checksum is tried as legacy
+        sums = _reduce(words.view("<u2"), axis=1, dtype=np.int64)
+        sums = (sums & 0xFFFF) + (sums >> 16)
+        sums = (sums & 0xFFFF) + (sums >> 16)
+        ok &= sums != 0xFFFF
+    k = _prefix(ok)
     if not k:
         return None
-    heads, hdr = heads[:k], hdr[:k]
-    total = hdr["total_packet_len"].astype(np.int64)
-    span = _Table(index, heads, total, hdr["num_tlvs"].astype(np.int64))
-    num_obj = hdr["num_detected_obj"].astype(np.int64)
-    has1, _, len1 = span(wire.TLV_DETECTED_POINTS)
-    has7, _, len7 = span(wire.TLV_SIDE_INFO)
-    good = span.good & (~has1 | (len1 == 16 * num_obj))
-    good &= ~has7 | (len7 == np.where(has1, 4 * num_obj, 0))
+    heads, total, words, num_tlvs = heads[:k], total[:k], words[:k], num_tlvs[:k]
+    span = _Table(index, heads, total, num_tlvs)
+    num_obj = words[:, 7].astype(np.int64)
+    good = span.good
+    if span.any(wire.TLV_DETECTED_POINTS) or span.any(wire.TLV_SIDE_INFO):
+        has1, _, len1 = span(wire.TLV_DETECTED_POINTS)
+        has7, _, len7 = span(wire.TLV_SIDE_INFO)
+        good = good & (~has1 | (len1 == 16 * num_obj))
+        good &= ~has7 | (len7 == np.where(has1, 4 * num_obj, 0))
     k = _prefix(good)
     if not k:
         return None
-    same, counts, kind = _homogeneous(index, span, num_obj)
-    k = min(k, _prefix(same))
-    if k < heads.size:
-        heads, hdr, total, counts = heads[:k], hdr[:k], total[:k], counts[:k]
+    if k < heads.size:  # the payload offsets of frames past a bad one may be anything
+        heads, words, total, num_obj = heads[:k], words[:k], total[:k], num_obj[:k]
         span.cut(k)
-    frame_number = hdr["frame_number"].astype(np.int64)
+    same, counts, kind = _homogeneous(index, span, num_obj)
+    k = _prefix(same)
+    if k < heads.size:
+        heads, words, total, counts = heads[:k], words[:k], total[:k], counts[:k]
+        span.cut(k)
+    version, platform = words[:, 2], words[:, 4]
+    frame_number = words[:, 5].astype(np.int64)
+    numbers = frame_number.tolist()
     # timestamps as FrameStream._validate: frame-number steps, a wild jump counts as one
-    diffs = np.diff(frame_number) & 0xFFFFFFFF
-    incs = np.where((diffs >= 1) & (diffs <= 10_000), diffs, 1)
     if last_frame_number is None:
         first = 0
     else:
-        step = (int(frame_number[0]) - last_frame_number) & 0xFFFFFFFF
+        step = (numbers[0] - last_frame_number) & 0xFFFFFFFF
         first = steps + (step if 1 <= step <= 10_000 else 1)
-    step_list = [first, *(first + np.cumsum(incs)).tolist()]
+    diffs = np.diff(frame_number) & 0xFFFFFFFF
+    step_array = np.empty(k, np.int64)
+    step_array[0] = first
+    step_array[1:] = np.where((diffs >= 1) & (diffs <= 10_000), diffs, 1)
+    _accumulate(step_array, out=step_array)
+    last_step = int(step_array[-1])
     if clock is not None:
-        stamps = [clock() for _ in step_list]
+        stamps = [clock() for _ in numbers]
     elif frame_period_s is not None:
-        stamps = [start_s + frame_period_s * s for s in step_list]
+        # the same float64 operations as the per-frame path: bit for bit the same times
+        stamps = (start_s + frame_period_s * step_array).tolist()
     else:
-        stamps = [time.monotonic() for _ in step_list]
+        stamps = [time.monotonic() for _ in numbers]
     pts, mismatches = _points(index, span, counts, kind, frame_number, attach)
-    hasp, offp, _ = span(wire.TLV_PRESENCE)
-    presence: list[int | None] = [None] * k
-    if hasp.any():
-        presence = index.records("<u4", offp).tolist()
-        if not hasp.all():
-            presence = [v if h else None for v, h in zip(presence, hasp.tolist(), strict=True)]
-    tlv_types, tables = _tlv_tuples(span.types)
-    frames = list(
-        map(
-            _trusted_radar_frame,
-            frame_number.tolist(),
-            stamps,
-            _slices(pts, counts),
-            _tracks(index, span),
-            _rows(index, span, wire.TLV_TARGET_HEIGHT, HEIGHT_DTYPE, NO_HEIGHTS),
-            presence,
-            repeat(frame_period_s),
-            _rows(index, span, wire.TLV_TARGET_INDEX, "u1", None),
-            hdr["platform"].tolist(),
-            hdr["version"].tolist(),
-            tlv_types,
-            _rows(index, span, wire.TLV_RANGE_PROFILE, "<u2", None),
-            _rows(index, span, wire.TLV_NOISE_PROFILE, "<u2", None),
-            _rows(index, span, wire.TLV_STATS, wire.STATS_DTYPE, None),
-            _rows(index, span, wire.TLV_TEMPERATURE, wire.TEMPERATURE_WIRE_DTYPE, None),
-            hdr["time_cpu_cycles"].tolist(),
-            hdr["subframe_number"].tolist(),
-            span.unknown.tolist(),
-        )
+    presence: Iterable[int | None] = repeat(None)
+    if span.any(wire.TLV_PRESENCE):
+        hasp, offp, _ = span(wire.TLV_PRESENCE)
+        values: list[int | None] = index.records(_U4, offp).tolist()
+        if not _all(hasp):
+            for i in _where(~hasp).tolist():
+                values[i] = None
+        presence = values
+    tlv_types, tables = _tlv_tuples(span)
+
+    def rows(tlv_type: int, dtype: Any, empty: Any) -> Iterable[Any]:
+        if not span.any(tlv_type):
+            return repeat(empty)
+        return _rows(index, span, tlv_type, dtype, empty)
+
+    unknown = span.unknown
+    skipped = int(_reduce(unknown))
+    frames = _build(
+        numbers,
+        stamps,
+        _slices(pts, counts, NO_POINTS),
+        _tracks(index, span) if span.any(wire.TLV_TARGET_LIST) else repeat(NO_TRACKS),
+        rows(wire.TLV_TARGET_HEIGHT, HEIGHT_DTYPE, NO_HEIGHTS),
+        presence,
+        frame_period_s,
+        rows(wire.TLV_TARGET_INDEX, _U1, None),
+        _column(platform),
+        _column(version),
+        tlv_types,
+        rows(wire.TLV_RANGE_PROFILE, _U2, None),
+        rows(wire.TLV_NOISE_PROFILE, _U2, None),
+        rows(wire.TLV_STATS, wire.STATS_DTYPE, None),
+        rows(wire.TLV_TEMPERATURE, wire.TEMPERATURE_WIRE_DTYPE, None),
+        _column(words[:, 6]),
+        _column(words[:, 9]),
+        unknown.tolist() if skipped else repeat(0),
     )
     return Run(
         frames,
         int(heads[-1] + total[-1]),
-        int(frame_number[-1]),
-        step_list[-1],
-        int(span.unknown.sum()),
+        numbers[-1],
+        last_step,
+        skipped,
         mismatches,
         tables,
     )

@@ -16,7 +16,13 @@ from numpy.typing import NDArray
 from emfall.io.ti import wire
 from emfall.types import POINT_DTYPE, TRACK_DTYPE
 
-__all__ = ["compress_points", "compressed_points", "tracks_from_wire", "tracks_to_wire"]
+__all__ = [
+    "compress_points",
+    "compressed_points",
+    "points_from_compressed",
+    "tracks_from_wire",
+    "tracks_to_wire",
+]
 
 #: One ``POINT_DTYPE`` row with NaN noise and track_id -1 (TLV 1020 carries no noise).
 _UNLABELLED_POINT: Final = np.zeros(1, POINT_DTYPE)
@@ -34,8 +40,16 @@ def compressed_points(data: bytes, off: int, n: int) -> NDArray[np.void]:
     ``z = r·sin(el)``; SNR ``10·log10(count × unit)`` dB; noise NaN.
     """
     units = np.frombuffer(data, "<f4", 5, off)
-    c = np.frombuffer(data, wire.COMPRESSED_POINT_DTYPE, n, off + 20)
-    pts = np.repeat(_UNLABELLED_POINT, n)  # noise NaN, track_id -1
+    return points_from_compressed(
+        np.frombuffer(data, wire.COMPRESSED_POINT_DTYPE, n, off + 20), units
+    )
+
+
+def points_from_compressed(c: NDArray[np.void], units: NDArray[np.float32]) -> NDArray[np.void]:
+    """TLV 1020 point records (``wire.COMPRESSED_POINT_DTYPE``) and their 5 float32 units →
+    ``POINT_DTYPE`` (as :func:`compressed_points`; the bulk path gathers the records of many
+    frames first)."""
+    pts = np.repeat(_UNLABELLED_POINT, c.shape[0])  # noise NaN, track_id -1
     # Zero SNR counts give -inf dB; corrupted units (any float32) give inf / NaN. Neither may
     # warn: with warnings as errors that would make FrameStream raise on bad bytes.
     with np.errstate(all="ignore"):
