@@ -211,6 +211,36 @@ def test_duplicate_tlvs_and_bad_sizes_leave_the_per_frame_path_to_name_the_error
     _assert_same(data, [65536], frame_period_s=0.05)
 
 
+def _retyped(frame: bytes, old: int, new: int) -> bytes:
+    """``frame`` with its TLV of type ``old`` given type ``new``."""
+    raw = bytearray(frame)
+    pos = 40
+    for _ in range(struct.unpack_from("<I", raw, 32)[0]):
+        tlv_type, length = struct.unpack_from("<II", raw, pos)
+        if tlv_type == old:
+            struct.pack_into("<I", raw, pos, new)
+            return bytes(raw)
+        pos += 8 + length
+    raise AssertionError(f"no TLV {old}")
+
+
+def test_repeated_and_unknown_tlv_types_in_a_run_agree_with_the_per_frame_path() -> None:
+    pts = np.zeros(3, POINT_DTYPE)
+    pts["y"] = 2.0
+    frames = [
+        encode_frame(
+            RadarFrame(k, 0.0, points=pts, presence=1, target_index=np.zeros(3, np.uint8)),
+            demo="3dpt",
+        )
+        for k in range(60)
+    ]
+    frames[10] = _retyped(frames[10], wire.TLV_PRESENCE, wire.TLV_TARGET_INDEX)  # 1011 twice
+    frames[20] = _retyped(frames[20], wire.TLV_PRESENCE, 4242)  # one unknown type
+    frames[30] = _retyped(_retyped(frames[30], wire.TLV_PRESENCE, 4242), 1011, 4242)  # twice
+    frames[40] = _retyped(frames[40], wire.TLV_PRESENCE, wire.TLV_STATS)  # breaks a size rule
+    assert _assert_same(b"".join(frames), [65536], frame_period_s=0.05) > 0
+
+
 def test_frames_without_tlvs_and_without_points_decode_in_bulk() -> None:
     empty = [RadarFrame(frame_number=k, timestamp_s=0.0) for k in range(40)]
     data = b"".join(encode_frame(f, demo="oob") for f in empty)

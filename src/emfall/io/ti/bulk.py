@@ -98,9 +98,14 @@ _KEY_ROW: Final = np.array([_UNUSED_ROW, *range(len(_DECODED))], np.int64)
 #: tables of more TLVs, or with unknown types, are told apart by their bytes instead.
 _SIGNATURE_TLVS: Final[int] = 15
 _SHIFTS: Final = (4 * np.arange(_SIGNATURE_TLVS, dtype=np.int64))[:, None]
-#: Size rules by row: ``(row, lo, step)``; a length is valid iff ``length >= lo`` and
-#: ``(length - lo) % step == 0`` (``validate.SIZE_RULES``).
-_RULES: Final = tuple((_ROW[t], lo, step) for t, (lo, step) in SIZE_RULES.items())
+#: Size rules by row as columns ``lo`` / ``step``: a length is valid iff ``length >= lo``
+#: and ``(length - lo) % step == 0`` (``validate.SIZE_RULES``; rows without a rule: 0 / 1).
+_RULE_LO: Final = np.zeros((_ROWS, 1), np.int64)
+_RULE_STEP: Final = np.ones((_ROWS, 1), np.int64)
+for _type, (_lo, _step) in SIZE_RULES.items():
+    _RULE_LO[_ROW[_type]], _RULE_STEP[_ROW[_type]] = _lo, _step
+#: ``_Table.unknown`` of a run without unknown TLVs (broadcasts against any run).
+_NO_UNKNOWN: Final = np.zeros(1, np.int64)
 _I64 = NDArray[np.int64]
 _BOOL = NDArray[np.bool_]
 
@@ -305,24 +310,28 @@ class _Table:
         self.has = has.reshape(_ROWS, k)
         self.off = off.reshape(_ROWS, k)
         self.length = size.reshape(_ROWS, k)
-        is_unknown = row == _UNKNOWN_ROW
-        self.unknown = _reduce(is_unknown, axis=0, dtype=np.int64)
         present = _or_reduce(self.has, axis=1)
-        # a decoded type twice fills one cell: fewer cells than TLVs
-        good &= _reduce(self.has[:_UNKNOWN_ROW], axis=0, dtype=np.int64) + self.unknown == num_tlvs
-        if present[_UNKNOWN_ROW] and width > 1:  # an unknown type twice: compare sorted
-            marked = np.where(is_unknown, types, -1 - np.arange(width)[:, None])
-            marked.sort(axis=0)
-            good &= ~_or_reduce(marked[1:] == marked[:-1], axis=0)
+        self.unknown = _NO_UNKNOWN
+        cells = int(_reduce(num_tlvs))  # TLVs in the run
+        if present[_UNKNOWN_ROW]:
+            is_unknown = row == _UNKNOWN_ROW
+            self.unknown = _reduce(is_unknown, axis=0, dtype=np.int64)
+            cells -= int(_reduce(self.unknown))
+            if width > 1:  # an unknown type twice: compare sorted
+                marked = np.where(is_unknown, types, -1 - np.arange(width)[:, None])
+                marked.sort(axis=0)
+                good &= ~_or_reduce(marked[1:] == marked[:-1], axis=0)
+        # a decoded type twice fills one cell: fewer cells than TLVs (checked frame by frame
+        # only when the whole run has fewer cells than decoded TLVs)
+        decoded = self.has[:_UNKNOWN_ROW]
+        if _count(decoded) != cells:
+            good &= _reduce(decoded, axis=0, dtype=np.int64) + self.unknown == num_tlvs
         self.present = present.tolist()
-        for r, lo, step in _RULES:
-            if self.present[r]:
-                length = self.length[r]
-                if step > 0xFFFFFFFF:  # a fixed size
-                    bad = length != lo
-                else:
-                    bad = (length < lo) | ((length - lo) % step != 0)
-                good &= ~(bad & self.has[r])
+        # the size rules of every row at once (rows without a rule: lo 0, step 1)
+        length = self.length
+        bad = ((length < _RULE_LO) | ((length - _RULE_LO) % _RULE_STEP != 0)) & self.has
+        if _count(bad):
+            good &= ~_or_reduce(bad, axis=0)
         self.types = types
         self.row = row
         self.good = good
@@ -668,11 +677,15 @@ def decode_run(
     else:
         step = (numbers[0] - last_frame_number) & 0xFFFFFFFF
         first = steps + (step if 1 <= step <= 10_000 else 1)
-    diffs = np.diff(frame_number) & 0xFFFFFFFF
-    step_array = np.empty(k, np.int64)
-    step_array[0] = first
-    step_array[1:] = np.where((diffs >= 1) & (diffs <= 10_000), diffs, 1)
-    _accumulate(step_array, out=step_array)
+    diffs = np.diff(frame_number)
+    if _count(diffs == 1) == k - 1:  # consecutive frame numbers (no drop, no wrap)
+        step_array = np.arange(first, first + k, dtype=np.int64)
+    else:
+        diffs &= 0xFFFFFFFF
+        step_array = np.empty(k, np.int64)
+        step_array[0] = first
+        step_array[1:] = np.where((diffs >= 1) & (diffs <= 10_000), diffs, 1)
+        _accumulate(step_array, out=step_array)
     last_step = int(step_array[-1])
     if clock is not None:
         stamps = [clock() for _ in numbers]

@@ -66,12 +66,44 @@ def points_from_compressed(c: NDArray[np.void], units: NDArray[np.float32]) -> N
     return pts
 
 
+def _byte_spans() -> list[tuple[int, int, int]] | None:
+    """``TRACK_DTYPE`` as runs of wire bytes ``(out_start, wire_start, size)``, or ``None``
+    when a field changes type between the two layouts."""
+    spans: list[tuple[int, int, int]] = []
+    for name in _TRACK_FIELDS:
+        out_type, out_off = TRACK_DTYPE.fields[name][:2]  # type: ignore[index]
+        wire_type, wire_off = wire.TARGET_DTYPE.fields[name][:2]  # type: ignore[index]
+        if out_type != wire_type:
+            return None
+        if (
+            spans
+            and spans[-1][0] + spans[-1][2] == out_off
+            and (spans[-1][1] + spans[-1][2] == wire_off)
+        ):
+            start, source, size = spans.pop()
+            spans.append((start, source, size + out_type.itemsize))
+        else:
+            spans.append((out_off, wire_off, out_type.itemsize))
+    return spans
+
+
+#: TLV 1010 → ``TRACK_DTYPE`` as two byte copies (tid..az, then confidence).
+_TRACK_SPANS: Final = _byte_spans()
+
+
 def tracks_from_wire(data: bytes, off: int, m: int) -> NDArray[np.void]:
     """TLV 1010 (or legacy 7) payload → ``(m,)`` ``TRACK_DTYPE`` (drops ``ec`` and ``g``)."""
-    raw = np.frombuffer(data, wire.TARGET_DTYPE, m, off)
     out = np.empty(m, TRACK_DTYPE)
-    for name in _TRACK_FIELDS:
-        out[name] = raw[name]
+    if _TRACK_SPANS is None:
+        raw = np.frombuffer(data, wire.TARGET_DTYPE, m, off)
+        for name in _TRACK_FIELDS:
+            out[name] = raw[name]
+        return out
+    size = wire.TARGET_DTYPE.itemsize
+    raw_bytes = np.frombuffer(data, np.uint8, m * size, off).reshape(m, size)
+    out_bytes = out.view(np.uint8).reshape(m, TRACK_DTYPE.itemsize)
+    for start, source, length in _TRACK_SPANS:  # the same bytes, field by field
+        out_bytes[:, start : start + length] = raw_bytes[:, source : source + length]
     return out
 
 
