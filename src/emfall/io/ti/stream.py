@@ -462,9 +462,15 @@ class FrameStream:
         if not self._attach:
             out += frames
             return
-        for k in range(1, len(frames)):
-            # an SDK frame after a run takes its TLV 1011 to the run's last frame
-            if not done[k] and not legacy[k] and not legacy[k - 1]:
+        k = 0
+        while True:
+            # an SDK frame after a run takes its TLV 1011 to the run's last frame (runs are
+            # done already: ``index`` skips their frames at C speed)
+            try:
+                k = done.index(False, k + 1)
+            except ValueError:
+                break
+            if not legacy[k] and not legacy[k - 1]:
                 frames[k - 1] = self._label(frames[k - 1], frames[k])
                 done[k] = True
         # People-tracking frames wait for the next frame's TLV 1011; others go out at once.
