@@ -35,6 +35,7 @@ import argparse
 import json
 import math
 import platform
+import statistics
 import struct
 import time
 from collections.abc import Callable
@@ -358,6 +359,26 @@ def measure(fn: Callable[[], int], seconds: float) -> tuple[float, int]:
             return best, count
 
 
+def measure_interleaved(
+    fns: dict[str, Callable[[], int]], seconds: float
+) -> tuple[dict[str, float], dict[str, int], list[dict[str, float]]]:
+    """``measure`` for several decoders in turns (one call each a round), so that all see the
+    same load on a shared machine: best CPU seconds a call, frame counts, and each round's
+    times (for paired ratios)."""
+    counts = {name: fn() for name, fn in fns.items()}  # warm up
+    rounds: list[dict[str, float]] = []
+    deadline = time.perf_counter() + seconds * len(fns)
+    while not rounds or time.perf_counter() < deadline:
+        times = {}
+        for name, fn in fns.items():
+            t0 = time.process_time()
+            fn()
+            times[name] = time.process_time() - t0
+        rounds.append(times)
+    best = {name: min(r[name] for r in rounds) for name in fns}
+    return best, counts, rounds
+
+
 PEERS: dict[str, Callable[[bytes], int]] = {
     "struct_peer": struct_peer_decode,
     "numpy_peer": numpy_peer_decode,
@@ -409,12 +430,21 @@ def main() -> None:
         "framestream": lambda: framestream_decode(small, 64 * 1024),
         **{name: (lambda f=fn: f(small)) for name, fn in PEERS.items()},
     }
-    for name, fn in small_runs.items():
-        seconds, count = measure(fn, args.seconds)
+    # in turns: the ratio of the target is not moved by load changing between figures
+    best, counts, rounds = measure_interleaved(small_runs, args.seconds)
+    for name, count in counts.items():
         if count != n_small:
             raise RuntimeError(f"{name} decoded {count} of {n_small} small frames")
-        result[f"{name}_3dpt_small_frames_per_s"] = round(n_small / seconds)
+        result[f"{name}_3dpt_small_frames_per_s"] = round(n_small / best[name])
     _ratios(result, "3dpt_small")
+    # the same ratio round by round (each round's calls ran back to back): the median and
+    # the worst quarter, a figure of how much the load moved it
+    paired = sorted(min(r[name] for name in FAIR_PEERS) / r["framestream"] for r in rounds)
+    result["framestream_over_best_peer_3dpt_small_paired_median"] = round(
+        statistics.median(paired), 2
+    )
+    result["framestream_over_best_peer_3dpt_small_paired_p25"] = round(paired[len(paired) // 4], 2)
+    result["3dpt_small_rounds"] = len(rounds)
     result["target_framestream_over_best_peer_3dpt_small"] = 2.0
     for size in (4096, 16384):
         result[f"tiny_feeds_{size}B_us_per_byte"] = round(tiny_feed_seconds_per_byte(size) * 1e6, 2)
