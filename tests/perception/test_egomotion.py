@@ -58,6 +58,29 @@ def test_walking_robot_static_wall_reads_zero_doppler() -> None:
     assert stage.health.ego_velocity_disagreement_mps < 0.02
 
 
+def test_a_still_robot_does_not_fit_its_velocity_to_a_walking_person() -> None:
+    """Standing still, the radar has removed the static world: the points left are a
+    walking person's, whose coherent Doppler a RANSAC fit takes for the sensor's velocity.
+    That must neither replace odometry (the person's Doppler would be compensated away) nor
+    be reported as odometry disagreeing with the points."""
+    cfg = load_config_dict({"radar": {"mount": {"height_m": 1.2, "x_m": 0.1}}})
+    stage = PerceptionStage(cfg)
+    rng = np.random.default_rng(1)
+    for k in range(20):
+        t = 0.055 * k
+        body = np.column_stack(
+            [rng.normal(3.0, 0.15, 30), rng.normal(0.0, 0.15, 30), rng.uniform(0.2, 1.7, 30)]
+        )
+        vel = np.tile([-0.8, 0.0, 0.0], (30, 1))  # walking towards the robot
+        state = RobotState(t, se2_transform(0.0, 0.0, 0.0), vx=0.01, vy=0.0, wz=0.0)
+        pose = stage._pose(t, state)
+        frame = frame_from_world(k, t, body, vel, pose.T_WS, pose.v_sensor_w)
+        _, world = stage._world_points(frame.points, pose)
+        assert world.shape[0] == 30  # the person's points kept their Doppler
+    assert stage.health.ego_velocity_conflicts == 0
+    assert stage.health.ego_velocity_from_points == 0
+
+
 def test_ransac_recovers_velocity_with_movers() -> None:
     rng = np.random.default_rng(3)
     xyz = rng.uniform([-3, 1, -0.5], [3, 6, 1.5], (60, 3))

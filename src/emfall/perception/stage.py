@@ -67,6 +67,12 @@ _FULL_THRESHOLD_SPEED_MPS = 0.3
 _RANSAC_MIN_INLIERS = 10
 #: ... when within this of the odometry's velocity (m/s); beyond, odometry is kept.
 _RANSAC_MAX_DISAGREEMENT_MPS = 0.3
+#: ... and only when odometry says the sensor moves at least this fast (m/s). A radar
+#: standing still has removed the static world (static clutter removal), so the points left
+#: are movers, and a fit to a walking person's points is not the sensor's velocity (measured
+#: on simulated S5 days with a following robot: below 0.05 m/s 35 of 170 checks "disagreed"
+#: by up to 7 m/s; above it 3 of 939).
+_RANSAC_MIN_ODOM_SPEED_MPS = 0.05
 #: Horizontal variance floor (m²) of a measurement made of loose, unclustered points.
 _LOOSE_VAR_M2 = 0.4**2
 
@@ -420,10 +426,16 @@ class PerceptionStage:
         The RANSAC estimate from the static points when it is supported by at least
         ``_RANSAC_MIN_INLIERS`` points and agrees with odometry within
         ``_RANSAC_MAX_DISAGREEMENT_MPS`` (it sees the gait bob and wheel slip that odometry
-        misses); odometry otherwise. The disagreement is reported in ``health`` either way.
+        misses); odometry otherwise, and always while odometry says the sensor is (nearly)
+        still (``_RANSAC_MIN_ODOM_SPEED_MPS``: only movers are left in the cloud then). The
+        disagreement of every check made is reported in ``health``.
         """
         pc = self.pc
-        if pc.ransac_iterations <= 0 or xyz_s.shape[0] < 8:
+        if (
+            pc.ransac_iterations <= 0
+            or xyz_s.shape[0] < 8
+            or float(v_odom_s @ v_odom_s) < _RANSAC_MIN_ODOM_SPEED_MPS**2
+        ):
             return v_odom_s
         planar = bool(np.all(xyz_s[:, 2] == 0.0))
         est = ransac_ego_velocity(
