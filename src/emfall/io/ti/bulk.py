@@ -21,11 +21,15 @@ anything that fails a check end the run, and the per-frame path takes over from 
 its error messages and counters are unchanged). ``tests/io/test_ti_bulk.py`` checks that
 both paths give identical frames and counters.
 
-Cost (``benchmarks/io.py``, 0-10-point frames in 64 KiB feeds): a fixed part per run (about
-60 numpy calls of a few microseconds each, whatever the run's length) and a per-frame part
-that is plain Python — the ``RadarFrame`` itself (18 slot stores), one slice per non-empty
-array and a few list items. Numpy structured-dtype operations are avoided where a ``V<n>``
-gather and a view do the same (a structured gather copies field by field, ~10x slower).
+Cost (``benchmarks/io.py``, 0-10-point frames): a fixed part per run — about 250 numpy calls
+of 1-5 microseconds each whatever the run's length (0.5-1.4 ms on a loaded 2-core machine),
+which is why ``FrameStream`` takes this path only from 16 KiB feeds — and a per-frame part:
+the ``RadarFrame`` itself (18 slot stores, ~0.4 us), one slice per non-empty array (~0.25 us
+each) and the numpy work proportional to points and TLVs. In 64 KiB feeds (~350 frames a
+run) the two are about equal. Small numpy calls cost their overhead, not their work, so the
+cheapest spellings are used: ``count_nonzero`` / ``add.reduce`` instead of
+``ndarray.all`` / ``any`` / ``sum``, and ``V<n>`` gathers viewed as the wanted dtype
+instead of structured gathers (which copy field by field, ~10x slower).
 """
 
 from __future__ import annotations

@@ -74,7 +74,7 @@ _MAGIC_LEN: Final = len(wire.MAGIC)
 _LEGACY_SIZE: Final = wire.LEGACY_HEADER_SIZE
 _OOB_TLVS: Final = frozenset({wire.TLV_DETECTED_POINTS, wire.TLV_SIDE_INFO})
 #: Bytes from a frame start a feed must leave for the bulk path (about 90 small frames): a
-#: run costs a fixed ~60 numpy calls, so on 0-10-point frames the per-frame path is faster
+#: run costs a fixed ~250 numpy calls, so on 0-10-point frames the per-frame path is faster
 #: below ~16 KiB feeds (benchmarks/io.py frames, 2-8 KiB feeds: 1.2-2.2x faster frame by
 #: frame) and the bulk path above (32 KiB: 2.4x faster, 64 KiB: ~3x; load 8 on 2 cores).
 _BULK_MIN_BYTES: Final[int] = 16384
