@@ -68,6 +68,13 @@ def register(sub: Any) -> argparse.ArgumentParser:
         "(0 = off, the default: about 25 s of CPU per simulated minute; --quick caps at 1)",
     )
     p.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="processes training and testing the splits in parallel (1; the results are the "
+        "same for any number: every split and method is seeded on its own)",
+    )
+    p.add_argument(
         "--tracks",
         choices=("pipeline", "oracle"),
         default="pipeline",
@@ -104,6 +111,8 @@ def run(args: argparse.Namespace) -> int:
         )
     if args.splits < 1:
         raise ConfigError(f"argument --splits must be >= 1; got {args.splits}")
+    if not 1 <= args.workers <= 16:
+        raise ConfigError(f"argument --workers must be in [1, 16]; got {args.workers}")
     config = load_cli_config(args.config)
     splits = args.splits
     if args.quick:
@@ -136,6 +145,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         progress=lambda it, n: progress(it, total=n, label="splits"),
         model_cache=model_cache,
+        workers=args.workers,
     )
     t_main = time.perf_counter() - t_main
     summary = summarise(results)
@@ -199,6 +209,7 @@ def _comparison(
 ) -> list[Path]:
     """The baselines on the same splits, the ablations, unseen subjects and rooms, the
     figures: appended to report.md and results.json (``emfall.eval.comparison``)."""
+    import functools
     import json
     import time
 
@@ -227,7 +238,7 @@ def _comparison(
     stage_s: dict[str, float] = dict(stages)
     base, fit_times = run_baselines(
         by_type, methods, n_splits=splits, seed=args.seed, params=params,
-        progress=lambda it, n: progress(it, total=n, label="baselines"),
+        progress=lambda it, n: progress(it, total=n, label="baselines"), workers=args.workers,
     )  # fmt: skip
     by_method = {EMFALL: results, **base}
     stage_s["baselines"] = time.perf_counter() - start
@@ -236,7 +247,8 @@ def _comparison(
     if ablation_splits:
         ablations = run_ablations(
             by_type, config.inference, n_splits=ablation_splits, seed=args.seed,
-            run=run_protocol, progress=lambda it, n: progress(it, total=n, label="ablations"),
+            run=functools.partial(run_protocol, workers=args.workers),
+            progress=lambda it, n: progress(it, total=n, label="ablations"),
             main=results, main_splits=splits, model_cache=model_cache,
         )  # fmt: skip
     stage_s["ablations"] = time.perf_counter() - t_stage

@@ -161,6 +161,23 @@ def _fit_predict(
     return [model.predict_proba([persons[j] for j in t]) for t in tests], model.fit_time_s_
 
 
+def _baseline_job(
+    job: tuple[str, int, Any, str, Mapping[str, Any], int],
+) -> tuple[SplitResult, float]:
+    """One (scenario type, split, baseline) of :func:`run_baselines`, in a worker or here."""
+    from emfall.eval.parallel import shared
+
+    stype, i, split, name, params, seed = job
+    datas = shared("by_type")[stype]
+    (p_test, p_val), fit_s = _fit_predict(
+        name, params, split.train, (split.test, split.val), shared("persons")[stype],
+        shared("labels")[stype], seed,
+    )  # fmt: skip
+    test_out = baseline_outcomes([datas[j] for j in split.test], p_test.tolist())
+    val_out = baseline_outcomes([datas[j] for j in split.val], p_val.tolist())
+    return SplitResult(stype, i, metrics(test_out), metrics(val_out), test_out), fit_s
+
+
 def run_baselines(
     by_type: Mapping[str, Sequence[SequenceTracks]],
     methods: Sequence[str],
@@ -169,8 +186,12 @@ def run_baselines(
     seed: int,
     params: Mapping[str, Mapping[str, Any]] | None = None,
     progress: ProgressFn | None = None,
+    workers: int = 1,
 ) -> tuple[dict[str, list[SplitResult]], dict[str, list[float]]]:
     """Every baseline in ``methods`` on the protocol's splits.
+
+    ``workers`` > 1: the (split, method) fits run in that many forked processes
+    (:mod:`emfall.eval.parallel`); the results are the same, in the same order.
 
     Returns
     -------
@@ -178,35 +199,29 @@ def run_baselines(
         Per method, one ``SplitResult`` per (scenario type, split) in the protocol's order,
         and the training time of each fit (s).
     """
+    from emfall.eval.parallel import ordered_map
+
     unknown = [m for m in methods if m not in BASELINES]
     if unknown:
         raise ValueError(f"unknown baselines {unknown}; expected some of {list(BASELINES)}")
     persons = {stype: person_sequences(datas) for stype, datas in by_type.items()}
     labels = {stype: [bool(d.info.is_fall) for d in ds] for stype, ds in by_type.items()}
-    jobs = protocol_splits(by_type, n_splits, seed)
+    jobs = [
+        (stype, i, split, name, (params or {}).get(name, {}), seed + i)
+        for stype, i, split in protocol_splits(by_type, n_splits, seed)
+        for name in methods
+    ]
     results: dict[str, list[SplitResult]] = {m: [] for m in methods}
     times: dict[str, list[float]] = {m: [] for m in methods}
-    it: Iterable[tuple[str, int, Any]] = jobs
+    it: Iterable[tuple[SplitResult, float]] = ordered_map(
+        _baseline_job, jobs, workers=workers,
+        inputs={"by_type": by_type, "persons": persons, "labels": labels},
+    )  # fmt: skip
     if progress is not None:
-        it = progress(jobs, len(jobs))
-    for stype, i, split in it:
-        datas = by_type[stype]
-        for name in methods:
-            (p_test, p_val), fit_s = _fit_predict(
-                name,
-                (params or {}).get(name, {}),
-                split.train,
-                (split.test, split.val),
-                persons[stype],
-                labels[stype],
-                seed + i,
-            )
-            test_out = baseline_outcomes([datas[j] for j in split.test], p_test.tolist())
-            val_out = baseline_outcomes([datas[j] for j in split.val], p_val.tolist())
-            results[name].append(
-                SplitResult(stype, i, metrics(test_out), metrics(val_out), test_out)
-            )
-            times[name].append(fit_s)
+        it = progress(it, len(jobs))
+    for job, (result, fit_s) in zip(jobs, it, strict=True):
+        results[job[3]].append(result)
+        times[job[3]].append(fit_s)
     return results, times
 
 

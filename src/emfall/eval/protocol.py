@@ -214,6 +214,26 @@ class SplitResult:
     outcomes: list[SequenceOutcome] = field(default_factory=list)
 
 
+def _split_job(
+    job: tuple[str, int, Split, InferenceConfig, dict[str, DropMLP] | None],
+) -> tuple[SplitResult, dict[str, DropMLP]]:
+    """One split of :func:`run_protocol` (in a worker or this process): train unless the
+    models are given, then detect on the test and validation sequences."""
+    from emfall.eval.parallel import shared
+
+    stype, i, split, config, trained = job
+    datas = shared("by_type")[stype]
+    val = [datas[j] for j in split.val]
+    if trained is None:
+        trained = train_models([datas[j] for j in split.train], config, val=val, modes=("points",))
+    models: dict[str, DropMLP] = dict(shared("track_models") or {})
+    models.update(trained)
+    detector = FallDetector(config, models)
+    test_out = [detect_sequence(datas[j], detector) for j in split.test]
+    val_out = [detect_sequence(d, detector) for d in val]
+    return SplitResult(stype, i, metrics(test_out), metrics(val_out), test_out), trained
+
+
 def run_protocol(
     by_type: Mapping[str, Sequence[SequenceTracks]],
     config: InferenceConfig,
@@ -224,6 +244,7 @@ def run_protocol(
     track_models: Mapping[str, DropMLP] | None = None,
     draw_splits: int | None = None,
     model_cache: dict[tuple[Any, ...], dict[str, DropMLP]] | None = None,
+    workers: int = 1,
 ) -> list[SplitResult]:
     """Train and test on ``n_splits`` splits per scenario type (module docstring).
 
@@ -233,34 +254,33 @@ def run_protocol(
     as that run's first ones (the ablations use the main protocol's first splits).
     ``model_cache``: trained models by (scenario type, split, training sequences, MLP and
     feature settings), shared between calls: a setting that changes only the decision rule
-    reuses the models instead of training again.
+    reuses the models instead of training again. ``workers`` > 1: the splits run in that many
+    forked processes (:mod:`emfall.eval.parallel`), with the same results in the same order.
     """
+    from emfall.eval.parallel import ordered_map
+
     rng = np.random.default_rng(seed)
     jobs: list[tuple[str, int, Split]] = []
     drawn = max(n_splits, draw_splits or 0)
     for stype, datas in by_type.items():
         splits = make_splits([bool(d.info.is_fall) for d in datas], drawn, rng)
         jobs += [(stype, i, s) for i, s in enumerate(splits[:n_splits])]
-    it: Iterable[tuple[str, int, Split]] = jobs
+    keys = [
+        (stype, i, split.train, split.val, repr(config.mlp), repr(config.features))
+        for stype, i, split in jobs
+    ]
+    cached = [model_cache.get(k) if model_cache is not None else None for k in keys]
+    work = [(stype, i, split, config, c) for (stype, i, split), c in zip(jobs, cached, strict=True)]
+    it: Iterable[tuple[SplitResult, dict[str, DropMLP]]] = ordered_map(
+        _split_job, work, workers=workers, inputs={"by_type": by_type, "track_models": track_models}
+    )
     if progress is not None:
-        it = progress(jobs, len(jobs))
+        it = progress(it, len(jobs))
     results: list[SplitResult] = []
-    for stype, i, split in it:
-        datas = by_type[stype]
-        train = [datas[j] for j in split.train]
-        val = [datas[j] for j in split.val]
-        models: dict[str, DropMLP] = dict(track_models or {})
-        key = (stype, i, split.train, split.val, repr(config.mlp), repr(config.features))
-        trained = model_cache.get(key) if model_cache is not None else None
-        if trained is None:
-            trained = train_models(train, config, val=val, modes=("points",))
-            if model_cache is not None:
-                model_cache[key] = trained
-        models.update(trained)
-        detector = FallDetector(config, models)
-        test_out = [detect_sequence(datas[j], detector) for j in split.test]
-        val_out = [detect_sequence(d, detector) for d in val]
-        results.append(SplitResult(stype, i, metrics(test_out), metrics(val_out), test_out))
+    for key, (result, trained) in zip(keys, it, strict=True):
+        if model_cache is not None:
+            model_cache.setdefault(key, trained)
+        results.append(result)
     return results
 
 
