@@ -60,7 +60,7 @@ def test_run_protocol_with_two_workers_equals_one_and_fills_the_cache(
     import emfall.eval.protocol as protocol
     from emfall.config import InferenceConfig
 
-    def fake_train(train, config, *, val=(), modes=("points",), progress=None):  # type: ignore[no-untyped-def]
+    def fake_train(train, config, *, val=(), modes=("points",), progress=None, rows_cache=None):  # type: ignore[no-untyped-def]
         return {"points": ("model of", tuple(sorted(d.info.k for d in train)))}
 
     def fake_detect(data: Any, detector: Any) -> protocol.SequenceOutcome:
@@ -125,3 +125,67 @@ def test_run_baselines_with_two_workers_equals_one(monkeypatch: pytest.MonkeyPat
         assert [_plain(r.outcomes) for r in two[m]] == [_plain(r.outcomes) for r in one[m]]
         assert [r.test for r in two[m]] == [r.test for r in one[m]]
         assert len(t2[m]) == len(t1[m]) == 4
+
+
+@needs_fork
+def test_perception_with_two_workers_gives_the_same_tracks(tmp_path: Any) -> None:
+    from emfall.config import load_config_dict
+    from emfall.eval.data import load_sequence_tracks
+    from emfall.sim.scenes.generate import make_dataset
+
+    make_dataset(tmp_path / "ds", seed=2, per_class=1, workers=1)
+    cfg = load_config_dict({})
+    one = load_sequence_tracks(tmp_path / "ds", cfg)
+    two = load_sequence_tracks(tmp_path / "ds", cfg, workers=2)
+    assert [d.info.seq_id for d in two] == [d.info.seq_id for d in one]
+    for a, b in zip(one, two, strict=True):
+        assert np.array_equal(a.t, b.t)
+        assert np.array_equal(a.drop, b.drop)
+        assert [[(tr.track_id, tr.is_human, tr.status) for tr in f] for f in a.frames] == [
+            [(tr.track_id, tr.is_human, tr.status) for tr in f] for f in b.frames
+        ]
+        states_a = [tr.state for f in a.frames for tr in f]
+        states_b = [tr.state for f in b.frames for tr in f]
+        assert all(np.array_equal(x, y) for x, y in zip(states_a, states_b, strict=True))
+        assert sum(len(f) for f in a.frames) > 0
+
+
+def test_cached_training_rows_are_the_rows_of_the_whole_set() -> None:
+    """Per-sequence rows from a shared cache, concatenated per split, equal the rows of the
+    split computed in one go (augmented copies too), and a second split reuses them."""
+    from emfall.config import load_config_dict
+    from emfall.eval.tracks import SequenceTracks
+    from emfall.eval.training import training_rows
+    from emfall.types import POINT_DTYPE, Track
+
+    rng = np.random.default_rng(0)
+    datas = []
+    for k in range(4):
+        t = np.arange(60) * 0.1
+        frames = []
+        for ti in t:
+            z = 1.0 if (k % 2 or ti < 3.0) else max(0.2, 1.0 - (ti - 3.0))
+            pts = np.zeros(8, dtype=POINT_DTYPE)
+            pts["x"], pts["y"] = rng.normal(0, 0.1, 8), rng.normal(2, 0.1, 8)
+            pts["z"] = np.clip(z + rng.normal(0, 0.3, 8), 0, None)
+            state = np.array([0.0, 2.0, z, 0, 0, 0])
+            tr = Track(
+                1, state, np.eye(6), pts, True, 1.0, ti, "confirmed", timestamp_s=ti,
+                height_m=z + 0.6,
+            )  # fmt: skip
+            frames.append((tr,))
+        drop = (t >= 3.0) & (t < 3.8) if k % 2 == 0 else np.zeros(60, bool)
+        info = SimpleNamespace(is_fall=k % 2 == 0, seq_id=f"seq{k}")
+        datas.append(SequenceTracks(info, t, frames, drop, np.tile([0.0, 2.0], (60, 1)), 3.5))
+    cfg = load_config_dict({}).inference
+    cache: dict[Any, Any] = {}
+    for split in ([0, 1, 2], [3, 1, 0]):
+        part = [datas[j] for j in split]
+        for augment in (False, True):
+            whole = training_rows(part, cfg, "points", augment=augment)
+            cached = training_rows(part, cfg, "points", augment=augment, cache=cache)
+            assert whole.y.any()
+            assert np.array_equal(whole.X, cached.X)
+            assert np.array_equal(whole.y, cached.y)
+            assert np.array_equal(whole.standing, cached.standing, equal_nan=True)
+    assert len(cache) == 8  # 4 sequences x (plain, augmented), each computed once

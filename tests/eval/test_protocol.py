@@ -69,7 +69,7 @@ def test_ablations_reuse_the_main_splits_and_train_only_for_model_settings(
 
     trained: list[tuple[str, ...]] = []
 
-    def fake_train(train, config, *, val=(), modes=("points",), progress=None):  # type: ignore[no-untyped-def]
+    def fake_train(train, config, *, val=(), modes=("points",), progress=None, rows_cache=None):  # type: ignore[no-untyped-def]
         trained.append((repr(config.mlp), repr(config.features)))
         return {"points": object()}
 

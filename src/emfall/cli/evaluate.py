@@ -71,8 +71,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
         "--workers",
         type=int,
         default=1,
-        help="processes training and testing the splits in parallel (1; the results are the "
-        "same for any number: every split and method is seeded on its own)",
+        help="processes for perception, the splits, the baselines' fits, the ablations and "
+        "the group folds (1; the results are the same for any number: every sequence, split "
+        "and method is seeded on its own)",
     )
     p.add_argument(
         "--tracks",
@@ -128,6 +129,7 @@ def run(args: argparse.Namespace) -> int:
         config,
         tracks=args.tracks,
         progress=lambda it, n: progress(it, total=n, label="perception"),
+        workers=args.workers,
     )
     from emfall.eval.comparison import with_tracked_subject
 
@@ -137,6 +139,7 @@ def run(args: argparse.Namespace) -> int:
     for d in datas:
         by_type.setdefault(d.info.scenario_type, []).append(d)
     model_cache: dict[Any, Any] = {}  # trained models, reused by the ablations
+    rows_cache: dict[Any, Any] = {}  # each sequence's training rows, for every split
     t_main = time.perf_counter()
     results = run_protocol(
         by_type,
@@ -146,6 +149,7 @@ def run(args: argparse.Namespace) -> int:
         progress=lambda it, n: progress(it, total=n, label="splits"),
         model_cache=model_cache,
         workers=args.workers,
+        rows_cache=rows_cache,
     )
     t_main = time.perf_counter() - t_main
     summary = summarise(results)
@@ -174,7 +178,9 @@ def run(args: argparse.Namespace) -> int:
             f"latency p50 {entry['latency_s']['p50']:.2f} s"
         )
     stages = {"perception (once per sequence)": t_perc, "EM-Fall protocol (train + detect)": t_main}
-    paths += _comparison(args, config, by_type, datas, results, splits, model_cache, stages)
+    paths += _comparison(
+        args, config, by_type, datas, results, splits, (model_cache, rows_cache), stages
+    )
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0
 
@@ -204,7 +210,7 @@ def _comparison(
     datas: list[Any],
     results: list[Any],
     splits: int,
-    model_cache: dict[Any, Any],
+    caches: tuple[dict[Any, Any], dict[Any, Any]],
     stages: dict[str, float],
 ) -> list[Path]:
     """The baselines on the same splits, the ablations, unseen subjects and rooms, the
@@ -216,7 +222,13 @@ def _comparison(
     import numpy as np
 
     from emfall.errors import ConfigError, RecordingError
-    from emfall.eval.comparison import EMFALL, run_ablations, run_baselines, run_group_folds
+    from emfall.eval.comparison import (
+        EMFALL,
+        person_sequences,
+        run_ablations,
+        run_baselines,
+        run_group_folds,
+    )
     from emfall.eval.comparison_report import (
         comparison_json,
         comparison_markdown,
@@ -227,6 +239,7 @@ def _comparison(
     if args.ablation_splits < 0 or args.group_folds < 0:
         raise ConfigError("arguments --ablation-splits and --group-folds must be >= 0")
     methods = _methods(args.methods)
+    model_cache, rows_cache = caches
     quick = bool(args.quick)
     params = {m: {"epochs": 5} for m in methods} if quick else {}
     ablation_splits = min(args.ablation_splits, 1) if quick else args.ablation_splits
@@ -247,7 +260,7 @@ def _comparison(
     if ablation_splits:
         ablations = run_ablations(
             by_type, config.inference, n_splits=ablation_splits, seed=args.seed,
-            run=functools.partial(run_protocol, workers=args.workers),
+            run=functools.partial(run_protocol, workers=args.workers, rows_cache=rows_cache),
             progress=lambda it, n: progress(it, total=n, label="ablations"),
             main=results, main_splits=splits, model_cache=model_cache,
         )  # fmt: skip
@@ -259,12 +272,14 @@ def _comparison(
             ("Leave-subject-out", lambda i: str(i.subject_id)),
             ("Leave-room-out (room_id)", lambda i: str(getattr(i, "room_id", i.scene))),
         ]
+        persons = person_sequences(datas)  # one encoding cache for both groupings
         for title, key in groupings:
             if len({key(d.info) for d in datas}) < 2:
                 continue
             groups[title] = run_group_folds(
                 datas, key, [EMFALL, *methods], config.inference, seed=args.seed,
-                n_folds=group_folds, params=params,
+                n_folds=group_folds, params=params, workers=args.workers, persons=persons,
+                rows_cache=rows_cache,
                 progress=lambda it, n: progress(it, total=n, label="folds"),
             )  # fmt: skip
     stage_s["group folds"] = time.perf_counter() - t_stage

@@ -38,7 +38,7 @@ from emfall.eval.protocol import (
     metrics,
 )
 from emfall.eval.tracks import SequenceTracks
-from emfall.eval.training import train_models
+from emfall.eval.training import RowsCache, train_models
 from emfall.inference.detector import FallDetector
 
 __all__ = [
@@ -315,11 +315,26 @@ def run_ablations(
 
 def _emfall_fold(
     datas: Sequence[SequenceTracks], train: Sequence[int], test: Sequence[int],
-    config: InferenceConfig,
+    config: InferenceConfig, rows_cache: RowsCache | None = None,
 ) -> list[SequenceOutcome]:  # fmt: skip
-    models = train_models([datas[j] for j in train], config, modes=("points",))
+    models = train_models([datas[j] for j in train], config, modes=("points",),
+                          rows_cache=rows_cache)  # fmt: skip
     detector = FallDetector(config, models)
     return [detect_sequence(datas[j], detector) for j in test]
+
+
+def _fold_job(job: tuple[int, Any, str, Mapping[str, Any], int]) -> list[SequenceOutcome]:
+    """One (fold, method) of :func:`run_group_folds`, in a worker or here."""
+    from emfall.eval.parallel import shared
+
+    k, fold, name, params, seed = job
+    datas = shared("datas")
+    if name == EMFALL:
+        return _emfall_fold(datas, fold.train, fold.test, shared("config"), shared("rows_cache"))
+    (p,), _ = _fit_predict(
+        name, params, fold.train, (fold.test,), shared("persons"), shared("labels"), seed + k
+    )
+    return baseline_outcomes([datas[j] for j in fold.test], p.tolist())
 
 
 def run_group_folds(
@@ -332,6 +347,9 @@ def run_group_folds(
     n_folds: int = 4,
     params: Mapping[str, Mapping[str, Any]] | None = None,
     progress: ProgressFn | None = None,
+    workers: int = 1,
+    persons: Sequence[PersonSequence] | None = None,
+    rows_cache: RowsCache | None = None,
 ) -> dict[str, list[SequenceOutcome]]:
     """Leave-group-out over ``datas`` (all scenario types pooled), ``n_folds`` folds of whole
     groups (:func:`emfall.eval.generalisation.group_k_folds`).
@@ -339,26 +357,36 @@ def run_group_folds(
     ``group_of(info)`` names a sequence's group (e.g. ``lambda i: i.subject_id``);
     ``methods`` may hold ``EMFALL`` and baseline keys. Returns every method's outcomes over
     all folds (each sequence tested once, by a model that never saw its group).
+    ``workers`` > 1: the (fold, method) fits run in that many forked processes, with the same
+    results. ``persons``: ``person_sequences(datas)`` when the caller has them (with one
+    worker the baselines' encodings cached on them serve the second grouping too);
+    ``rows_cache``: EM-Fall's training rows (:func:`emfall.eval.training.training_rows`).
     """
+    from emfall.eval.parallel import ordered_map
+
     labels = [bool(d.info.is_fall) for d in datas]
     folds = group_k_folds(
         [group_of(d.info) for d in datas], labels, n_folds, rng=np.random.default_rng(seed)
     )
-    persons = person_sequences(datas)
+    if persons is None:
+        persons = person_sequences(datas)
+    jobs = [
+        (k, fold, name, (params or {}).get(name, {}), seed)
+        for k, fold in enumerate(folds)
+        for name in methods
+    ]
     out: dict[str, list[SequenceOutcome]] = {m: [] for m in methods}
-    it: Iterable[Any] = folds
+    it: Iterable[list[SequenceOutcome]] = ordered_map(
+        _fold_job, jobs, workers=workers,
+        inputs={
+            "datas": datas, "persons": persons, "labels": labels, "config": config,
+            "rows_cache": {} if rows_cache is None else rows_cache,
+        },
+    )  # fmt: skip
     if progress is not None:
-        it = progress(folds, len(folds))
-    for k, fold in enumerate(it):
-        for name in methods:
-            if name == EMFALL:
-                out[name] += _emfall_fold(datas, fold.train, fold.test, config)
-                continue
-            (p,), _ = _fit_predict(
-                name, (params or {}).get(name, {}), fold.train, (fold.test,), persons, labels,
-                seed + k,
-            )  # fmt: skip
-            out[name] += baseline_outcomes([datas[j] for j in fold.test], p.tolist())
+        it = progress(it, len(jobs))
+    for job, outcomes in zip(jobs, it, strict=True):
+        out[job[2]] += outcomes
     return out
 
 

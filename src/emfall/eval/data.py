@@ -59,11 +59,14 @@ def load_sequence_tracks(
     tracks: TrackSourceName = "pipeline",
     progress: ProgressFn | None = None,
     thin: Any = None,
+    workers: int = 1,
 ) -> list[SequenceTracks]:
     """Every sequence of the dataset at ``root`` with the tracks ``tracks`` gives.
 
     ``thin`` (pipeline tracks only): an ``emfall.eval.sparse.ThinningSpec``; each cloud is
-    thinned (seeded per sequence) before perception.
+    thinned (seeded per sequence) before perception. ``workers`` > 1: the sequences are
+    perceived in that many forked processes (:mod:`emfall.eval.parallel`; each sequence gets
+    its own ``Pipeline``, so the tracks are the same), in the dataset's order.
     """
     ds = load_dataset(root, default_period_s=config.radar.frame_period_s)
     if tracks == "oracle" and not hasattr(ds, "manifest"):
@@ -79,7 +82,19 @@ def load_sequence_tracks(
         import functools
 
         source = functools.partial(pipeline_tracks, thin=thin)
-    it: Iterable[Any] = iter(ds)
+    from emfall.eval.parallel import ordered_map
+
+    it: Iterable[SequenceTracks] = ordered_map(
+        _perceive, range(len(ds)), workers=workers,
+        inputs={"dataset": ds, "config": config, "source": source},
+    )  # fmt: skip
     if progress is not None:
         it = progress(it, len(ds))
-    return [sequence_tracks(seq, config, source) for seq in it]
+    return list(it)
+
+
+def _perceive(index: int) -> SequenceTracks:
+    """Perception over sequence ``index`` of the running :func:`load_sequence_tracks`."""
+    from emfall.eval.parallel import shared
+
+    return sequence_tracks(shared("dataset")[index], shared("config"), shared("source"))

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from emfall.config import InferenceConfig
 from emfall.eval.tracks import SequenceTracks
-from emfall.eval.training import train_models
+from emfall.eval.training import RowsCache, train_models
 from emfall.inference.detector import FallDetector
 from emfall.inference.mlp import DropMLP
 
@@ -225,7 +225,10 @@ def _split_job(
     datas = shared("by_type")[stype]
     val = [datas[j] for j in split.val]
     if trained is None:
-        trained = train_models([datas[j] for j in split.train], config, val=val, modes=("points",))
+        trained = train_models(
+            [datas[j] for j in split.train], config, val=val, modes=("points",),
+            rows_cache=shared("rows_cache"),
+        )  # fmt: skip
     models: dict[str, DropMLP] = dict(shared("track_models") or {})
     models.update(trained)
     detector = FallDetector(config, models)
@@ -245,6 +248,7 @@ def run_protocol(
     draw_splits: int | None = None,
     model_cache: dict[tuple[Any, ...], dict[str, DropMLP]] | None = None,
     workers: int = 1,
+    rows_cache: RowsCache | None = None,
 ) -> list[SplitResult]:
     """Train and test on ``n_splits`` splits per scenario type (module docstring).
 
@@ -256,6 +260,8 @@ def run_protocol(
     feature settings), shared between calls: a setting that changes only the decision rule
     reuses the models instead of training again. ``workers`` > 1: the splits run in that many
     forked processes (:mod:`emfall.eval.parallel`), with the same results in the same order.
+    ``rows_cache``: each sequence's training rows, computed once for every split and call
+    that shares it (:func:`emfall.eval.training.training_rows`; a new one per call if None).
     """
     from emfall.eval.parallel import ordered_map
 
@@ -272,8 +278,12 @@ def run_protocol(
     cached = [model_cache.get(k) if model_cache is not None else None for k in keys]
     work = [(stype, i, split, config, c) for (stype, i, split), c in zip(jobs, cached, strict=True)]
     it: Iterable[tuple[SplitResult, dict[str, DropMLP]]] = ordered_map(
-        _split_job, work, workers=workers, inputs={"by_type": by_type, "track_models": track_models}
-    )
+        _split_job, work, workers=workers,
+        inputs={
+            "by_type": by_type, "track_models": track_models,
+            "rows_cache": {} if rows_cache is None else rows_cache,
+        },
+    )  # fmt: skip
     if progress is not None:
         it = progress(it, len(jobs))
     results: list[SplitResult] = []

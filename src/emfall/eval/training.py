@@ -27,13 +27,19 @@ what the simulator drew:
   every other frame only (55 ms -> 110 ms, the 100 ms profiles).
 
 The features are recomputed on each copy exactly as the online detector would compute them.
+
+A sequence's rows depend on nothing but the sequence and the settings, so an evaluation that
+trains on many splits of the same sequences passes a ``rows_cache`` (:data:`RowsCache`):
+each sequence's rows are computed once and concatenated per split, the same arrays.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import zlib
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,9 +58,20 @@ from emfall.inference.features import (
 from emfall.inference.mlp import DropMLP
 from emfall.types import Track
 
-__all__ = ["TrainingRows", "augment_series", "followed_tracks", "train_models", "training_rows"]
+__all__ = [
+    "RowsCache",
+    "TrainingRows",
+    "augment_series",
+    "followed_tracks",
+    "train_models",
+    "training_rows",
+]
 
 ProgressFn = Callable[[Iterable[int], int], Iterable[int]]
+
+#: Training rows by (sequence, settings): ``key -> (the sequence, its rows)``; the sequence is
+#: kept so that a key (made with its ``id``) can never name another one.
+RowsCache = dict[tuple[Any, ...], tuple[SequenceTracks, "TrainingRows"]]
 
 
 def followed_tracks(data: SequenceTracks) -> dict[int, tuple[NDArray[np.intp], list[Track]]]:
@@ -131,9 +148,13 @@ def training_rows(
     *,
     radius_m: float = 1.0,
     augment: bool = False,
+    cache: RowsCache | None = None,
 ) -> TrainingRows:
     """The labelled rows of ``datas`` in feature ``mode`` (``points`` or ``track``); with
-    ``augment``, also ``[inference.mlp] augment_copies`` altered copies of every track."""
+    ``augment``, also ``[inference.mlp] augment_copies`` altered copies of every track.
+    ``cache``: a :data:`RowsCache` shared between calls (module docstring)."""
+    if cache is not None:
+        return _cached_rows(datas, config, mode, radius_m, augment, cache)
     xs: list[NDArray[np.float64]] = []
     ys: list[NDArray[np.bool_]] = []
     ss: list[NDArray[np.float64]] = []
@@ -178,6 +199,38 @@ def training_rows(
     return TrainingRows(np.concatenate(xs), np.concatenate(ys), np.concatenate(ss))
 
 
+def _cached_rows(
+    datas: Sequence[SequenceTracks],
+    config: InferenceConfig,
+    mode: FeatureMode,
+    radius_m: float,
+    augment: bool,
+    cache: RowsCache,
+) -> TrainingRows:
+    # the settings the rows read: every field but the MLP's own training and decision ones
+    mlp = dataclasses.replace(
+        config.mlp, depth=3, hidden=32, learning_rate=1e-3, batch_size=32, epochs=20,
+        threshold=0.5, model_path="", normalise="none",
+    )  # fmt: skip
+    settings = (mode, radius_m, augment, repr(config.features), repr(config.rule), repr(mlp))
+    parts: list[TrainingRows] = []
+    for data in datas:
+        key = (id(data), *settings)
+        hit = cache.get(key)
+        if hit is None or hit[0] is not data:
+            hit = (data, training_rows([data], config, mode, radius_m=radius_m, augment=augment))
+            cache[key] = hit
+        if hit[1].y.shape[0]:
+            parts.append(hit[1])
+    if not parts:
+        return TrainingRows(np.zeros((0, 6)), np.zeros(0, dtype=bool), np.zeros(0))
+    return TrainingRows(
+        np.concatenate([r.X for r in parts]),
+        np.concatenate([r.y for r in parts]),
+        np.concatenate([r.standing for r in parts]),
+    )
+
+
 def train_models(
     train: Sequence[SequenceTracks],
     config: InferenceConfig,
@@ -185,13 +238,15 @@ def train_models(
     val: Sequence[SequenceTracks] = (),
     modes: Sequence[FeatureMode] = ("points", "track"),
     progress: ProgressFn | None = None,
+    rows_cache: RowsCache | None = None,
 ) -> dict[str, DropMLP]:
-    """One ``DropMLP`` per feature mode, trained with the ``[inference.mlp]`` settings."""
+    """One ``DropMLP`` per feature mode, trained with the ``[inference.mlp]`` settings
+    (``rows_cache``: see :func:`training_rows`)."""
     mlp = config.mlp
     out: dict[str, DropMLP] = {}
     for mode in modes:
-        rows = training_rows(train, config, mode, augment=True)
-        vrows = training_rows(val, config, mode) if val else None
+        rows = training_rows(train, config, mode, augment=True, cache=rows_cache)
+        vrows = training_rows(val, config, mode, cache=rows_cache) if val else None
         model = DropMLP(
             depth=mlp.depth,
             hidden=mlp.hidden,
