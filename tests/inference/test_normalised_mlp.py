@@ -8,12 +8,15 @@ import dataclasses
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from synthetic import fall_profile, person_tracks, rule_model
 
 from emfall.config import FeatureConfig, InferenceConfig, MlpConfig
 from emfall.eval.training import augment_series
 from emfall.inference.detector import FallDetector
 from emfall.inference.features import (
+    SlidingP90,
     extract_features,
     series_from_tracks,
     standing_series,
@@ -85,6 +88,37 @@ def test_standing_series_matches_the_online_detector() -> None:
     np.testing.assert_allclose(offline, online, rtol=0, atol=1e-12)
     # after the fall the standing height still remembers the upright person
     assert offline[-1] == pytest.approx(1.1, abs=0.1)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    values=st.lists(
+        st.tuples(
+            st.floats(0.01, 2.0),  # time step (s)
+            st.floats(-1.0, 3.0, allow_nan=False),
+            st.booleans(),  # read the percentile after this push
+        ),
+        min_size=1,
+        max_size=120,
+    ),
+    window_s=st.floats(0.05, 5.0),
+)
+def test_sliding_p90_is_numpys_percentile_to_the_bit(
+    values: list[tuple[float, float, bool]], window_s: float
+) -> None:
+    """The online standing height must be the very float np.percentile gives (the offline
+    training series and the online detector read the same model input)."""
+    win = SlidingP90(window_s)
+    t = 0.0
+    held: list[tuple[float, float]] = []
+    for dt, v, read in values:
+        t += dt
+        win.push(t, v)
+        held.append((t, v))
+        if read:
+            want = [h for tt, h in held if tt >= t - window_s]
+            assert win.value(t) == float(np.percentile(want, 90.0))
+            assert len(win) == len(want)
 
 
 def test_standing_series_floor_and_window() -> None:

@@ -52,7 +52,7 @@ from numpy.typing import NDArray
 
 from emfall.config import InferenceConfig
 from emfall.errors import ConfigError
-from emfall.inference.features import FeatureMode, TrackFeatureState
+from emfall.inference.features import FeatureMode, SlidingP90, TrackFeatureState
 from emfall.inference.mlp import DropMLP, load_models
 from emfall.inference.rule import (
     StageValues,
@@ -123,6 +123,8 @@ class _TrackState:
     ep_drop_m: float = 0.0
     # per frame: t, h_avg, fresh (the physical drop trigger, z1's drop and the standing height)
     heights: deque[tuple[float, float, bool]] = field(default_factory=deque)
+    # h_avg of the frames with points, by standing window (s): the standing height online
+    standing: dict[float, SlidingP90] = field(default_factory=dict)
     # per frame with evidence: t, the heights of its points (track-only: the updated centre)
     points_z: deque[tuple[float, F64]] = field(default_factory=deque)
     candidates: list[_Candidate] = field(default_factory=list)
@@ -325,7 +327,11 @@ class FallDetector:
         if h_now != h_now:
             return
         hs = st.heights
-        hs.append((t, h_now, st.features.height_age_s == 0.0))
+        fresh = st.features.height_age_s == 0.0
+        hs.append((t, h_now, fresh))
+        if fresh:
+            for window in st.standing.values():
+                window.push(t, h_now)
         # the standing height before a candidate's episode is read at its judgement
         while hs and hs[0][0] < t - self._heights_keep_s:
             hs.popleft()
@@ -335,11 +341,14 @@ class FallDetector:
         """The track's standing height now (``features.standing_series`` online): the 90th
         percentile of ``h_avg`` over the frames with points in ``[t - window_s, t]``, at
         least ``floor_m``."""
-        since = t - window_s
-        vals = [h for (tt, h, fr) in st.heights if fr and tt >= since]
-        if not vals:
-            return floor_m
-        return max(float(np.percentile(vals, 90.0)), floor_m)
+        window = st.standing.get(window_s)
+        if window is None:  # first use: fill from the height history
+            window = st.standing[window_s] = SlidingP90(window_s)
+            for tt, h, fr in st.heights:
+                if fr:
+                    window.push(tt, h)
+        value = window.value(t)
+        return value if value >= floor_m else floor_m  # NaN: none in the window
 
     def _physical_drop(self, st: _TrackState, t: float, ref: float) -> float:
         """The drop (m) when ``h_avg`` (frames with points only) fell by

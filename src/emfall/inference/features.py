@@ -44,6 +44,7 @@ frame (the online loop).
 from __future__ import annotations
 
 import math
+from bisect import bisect_left, insort
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -60,6 +61,7 @@ __all__ = [
     "POINT_COLUMNS",
     "TRACK_COLUMNS",
     "FeatureMode",
+    "SlidingP90",
     "TrackFeatureState",
     "TrackSeries",
     "extract_features",
@@ -233,13 +235,76 @@ def standing_series(
     idx = np.flatnonzero(fresh)
     if not idx.size:
         return out
-    tf, hf = t[idx], h_avg[idx]
-    lo = np.searchsorted(tf, t - window_s, side="left")
-    hi = np.searchsorted(tf, t, side="right")
+    tf, hf = t[idx].tolist(), h_avg[idx].tolist()
+    lo_idx = np.searchsorted(t[idx], t - window_s, side="left").tolist()
+    hi_idx = np.searchsorted(t[idx], t, side="right").tolist()
+    window = SlidingP90(window_s)
+    pushed = 0
     for i in range(n):
-        if hi[i] > lo[i]:
-            out[i] = max(float(np.percentile(hf[lo[i] : hi[i]], 90.0)), floor_m)
+        while pushed < hi_idx[i]:
+            window.push(tf[pushed], hf[pushed])
+            pushed += 1
+        if hi_idx[i] > lo_idx[i]:
+            window.drop_before(tf[lo_idx[i]])
+            out[i] = max(window.p90(), floor_m)
     return out
+
+
+class SlidingP90:
+    """The 90th percentile of the values pushed within the last ``window_s`` seconds: the
+    same float as ``np.percentile(values, 90.0)`` (numpy's default "linear" method), kept in
+    a sorted list so a frame costs a bisection instead of a sort (the standing height is
+    read every frame of every track).
+
+    Push values in time order; :meth:`value` at ``t`` first forgets those older than
+    ``t - window_s``.
+    """
+
+    __slots__ = ("_sorted", "_times", "window_s")
+
+    def __init__(self, window_s: float) -> None:
+        self.window_s = window_s
+        self._times: deque[tuple[float, float]] = deque()
+        self._sorted: list[float] = []
+
+    def __len__(self) -> int:
+        return len(self._sorted)
+
+    def clear(self) -> None:
+        self._times.clear()
+        self._sorted.clear()
+
+    def push(self, t: float, value: float) -> None:
+        """Add ``value`` seen at ``t`` (not NaN)."""
+        self._times.append((t, value))
+        insort(self._sorted, value)
+
+    def drop_before(self, since: float) -> None:
+        """Forget the values pushed at times ``< since``."""
+        q, srt = self._times, self._sorted
+        while q and q[0][0] < since:
+            del srt[bisect_left(srt, q.popleft()[1])]
+
+    def value(self, t: float) -> float:
+        """The 90th percentile of the values pushed in ``[t - window_s, t]``; NaN if none."""
+        self.drop_before(t - self.window_s)
+        return self.p90()
+
+    def p90(self) -> float:
+        """The 90th percentile of the values held now (NaN if none), as numpy computes it:
+        virtual index ``(n - 1) * 0.9``, then numpy's two-sided linear interpolation."""
+        srt = self._sorted
+        n = len(srt)
+        if n == 0:
+            return math.nan
+        v = (n - 1) * 0.9
+        if v >= n - 1:
+            return srt[-1]
+        lo = math.floor(v)
+        a, b = srt[lo], srt[lo + 1]
+        g = v - lo
+        d = b - a
+        return b - d * (1 - g) if g >= 0.5 else a + d * g
 
 
 _INF = math.inf
