@@ -94,3 +94,12 @@ def test_config_is_frozen() -> None:
     cfg = EmfallConfig()
     with pytest.raises(AttributeError):
         cfg.sim.seed = 3  # type: ignore[misc]
+
+
+@pytest.mark.parametrize(
+    ("key", "value"), [("human_report_s", -0.1), ("mirror_single_tolerance_m", 6.0)]
+)
+def test_perception_ghost_and_report_keys_are_checked(key: str, value: float) -> None:
+    with pytest.raises(ConfigError, match=rf"config key 'perception\.{key}' must be in \["):
+        load_config_dict({"perception": {key: value}})
+    load_config_dict({"perception": {key: 0.0}})  # 0 = off is allowed

@@ -486,6 +486,9 @@ class PerceptionConfig:
     #: Seconds of human verdict after which the verdict is kept when the track goes low
     #: (a person who was tall and then lies on the floor stays human).
     human_latch_s: float = 1.5
+    #: A track is reported human once its human verdict has held this long (s) or latched
+    #: (a ghost or clutter blip that reads tall for a few frames is not a person).
+    human_report_s: float = 0.15
     #: A latched human track whose centre drops below this (m) is down (fallen): its
     #: horizontal velocity is zeroed and it only takes points within reacquire_m of where
     #: it lies until it rises again (a pet passing cannot drag it away).
@@ -502,6 +505,11 @@ class PerceptionConfig:
     #: Mirror-image ghost rule: a track this close (m) to the mirror image of a stronger
     #: track across a wall of the room map is a ghost (0 = off; needs a room map).
     mirror_tolerance_m: float = 0.5
+    #: Single-bounce ghost rule (needs the room map too): a younger, not latched track whose
+    #: range is within this (m) of (d1 + d2) / 2 of an older track's single-bounce path off
+    #: a wall, at a bearing between the direct and the mirrored leg, in at least half of its
+    #: recent frames with points, is a ghost while that holds (0 = off).
+    mirror_single_tolerance_m: float = 0.2
     #: Odometry older than this at a frame's time is extrapolated with its twist and counted
     #: as a degradation (s).
     odometry_max_age_s: float = 0.5
@@ -556,10 +564,12 @@ class PerceptionConfig:
         _positive("vote_window_s", self.vote_window_s)
         _in_range("vote_share", self.vote_share, 0.0, 1.0)
         _in_range("human_latch_s", self.human_latch_s, 0.0, 60.0)
+        _in_range("human_report_s", self.human_report_s, 0.0, 60.0)
         _in_range("min_range_m", self.min_range_m, 0.0, 5.0)
         _in_range("static_doppler_mps", self.static_doppler_mps, 0.0, 2.0)
         _in_range("static_doppler_moving_mps", self.static_doppler_moving_mps, 0.0, 2.0)
         _in_range("mirror_tolerance_m", self.mirror_tolerance_m, 0.0, 5.0)
+        _in_range("mirror_single_tolerance_m", self.mirror_single_tolerance_m, 0.0, 5.0)
         _positive("odometry_max_age_s", self.odometry_max_age_s)
         _positive("ransac_inlier_mps", self.ransac_inlier_mps)
         _in_range("ransac_iterations", self.ransac_iterations, 0, 10000)

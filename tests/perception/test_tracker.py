@@ -156,3 +156,22 @@ def test_pet_passing_a_fallen_person_does_not_take_the_track() -> None:
     assert kept
     assert kept[0].is_human
     assert np.hypot(*(kept[0].state[:2] - lying_xy)) <= 1.0  # anchored where the person lies
+
+
+def test_human_is_reported_only_once_the_verdict_has_held_human_report_s() -> None:
+    first: dict[float, float] = {}
+    for report_s in (0.0, 0.5):
+        pipe = Pipeline.from_config(load_config_dict({"perception": {"human_report_s": report_s}}))
+        rng = np.random.default_rng(1)
+        mount_T = pipe.perception.mount.T_RS
+        for k in range(int(4.0 / DT)):
+            t = k * DT
+            c = np.array([2.0, 0.3 * t])
+            pts = person_points(c, rng, n=int(rng.integers(3, 8)))
+            v = np.tile([0.0, 0.3, 0.0], (pts.shape[0], 1))
+            res = pipe.step(frame_from_world(k, t, pts, v, mount_T))
+            if _human_tracks(res.tracks):
+                first.setdefault(report_s, t)
+    assert set(first) == {0.0, 0.5}  # reported in the end (latched at the latest)
+    # the verdict cannot start before the first frame: held 0.5 s means t >= 0.5 s
+    assert first[0.5] >= 0.5 > first[0.0]

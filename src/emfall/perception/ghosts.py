@@ -21,9 +21,22 @@ Screening before eq. (5) (the paper's "per-cluster point count and aggregate SNR
 with fewer than ``min_points`` points in the cluster window or a summed SNR below
 ``min_snr_db`` does not count as a detection.
 
-Mirror rule (beyond the paper, needs a room map): a multipath ghost sits at the mirror image of
-its real target across a reflecting wall; a track within ``tolerance_m`` of the mirror image of
-a stronger (older, more points) track across a wall segment of the map is a ghost.
+Mirror rule (beyond the paper, needs a room map): a multipath ghost of a real target ``P`` off a
+reflecting wall comes in two kinds (image sources; ``P'`` is the mirror image of ``P`` across
+the wall, ``d1 = |P − radar|``, ``d2 = |P' − radar|``):
+
+- double bounce (radar → wall → P → wall → radar): seen at ``P'`` itself, beyond the wall;
+- single bounce (radar → P → wall → radar and back the other way): path ``d1 + d2``, so seen at
+  range ``(d1 + d2) / 2``, at a bearing between those of ``P`` and ``P'`` (the echo leaves
+  along one leg and returns along the other), usually inside the room, behind ``P`` as the
+  radar looks. It is the stronger of the two (one reflection, not two).
+
+A track within ``tolerance_m`` of the double-bounce image of a stronger (older) track is a
+ghost for good (:func:`mirror_ghost`). A track whose range is within a tolerance of an older
+track's single-bounce range while its bearing lies between the two legs' bearings sits where
+that track's single-bounce ghost would (:func:`single_bounce_ghost`); a real person can walk
+through such a spot, so the tracker calls a track a ghost only while it keeps to those spots
+(:class:`~emfall.perception.tracker.MultiTargetTracker`).
 """
 
 from __future__ import annotations
@@ -31,7 +44,13 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["GhostConfidence", "cluster_passes_screening", "mirror_ghost", "mirror_point"]
+__all__ = [
+    "GhostConfidence",
+    "cluster_passes_screening",
+    "mirror_ghost",
+    "mirror_point",
+    "single_bounce_ghost",
+]
 
 F64 = NDArray[np.float64]
 
@@ -107,6 +126,62 @@ def mirror_point(p_xy: F64, a_xy: F64, b_xy: F64) -> F64:
     return out
 
 
+def _single_bounce_leg(
+    candidate_xy: F64,
+    stronger_xy: F64,
+    image_xy: F64,
+    sensor_xy: F64,
+    tolerance_m: float,
+) -> bool:
+    """Range within ``tolerance_m`` of ``(d1 + d2) / 2`` and bearing between the direct and
+    the image legs (widened by ``tolerance_m`` at the candidate's range)."""
+    u1 = stronger_xy - sensor_xy
+    u2 = image_xy - sensor_xy
+    uc = candidate_xy - sensor_xy
+    d1 = float(np.hypot(u1[0], u1[1]))
+    d2 = float(np.hypot(u2[0], u2[1]))
+    rc = float(np.hypot(uc[0], uc[1]))
+    if min(d1, d2, rc) < 1e-6 or abs(rc - 0.5 * (d1 + d2)) > tolerance_m:
+        return False
+    a1 = float(np.arctan2(u1[1], u1[0]))
+    span = float(np.angle(np.exp(1j * (float(np.arctan2(u2[1], u2[0])) - a1))))
+    off = float(np.angle(np.exp(1j * (float(np.arctan2(uc[1], uc[0])) - a1))))
+    if span < 0.0:  # measure the sector from the direct leg towards the image leg
+        span, off = -span, -off
+    margin = tolerance_m / rc
+    return -margin <= off <= span + margin
+
+
+def single_bounce_ghost(
+    candidate_xy: F64,
+    stronger_xy: F64,
+    walls: F64,
+    sensor_xy: F64,
+    tolerance_m: float,
+) -> bool:
+    """Is ``candidate_xy`` where the single-bounce ghost of ``stronger_xy`` off one of
+    ``walls`` appears to a radar at ``sensor_xy``?
+
+    Only walls with the radar and ``stronger_xy`` on the same side count. The candidate's
+    range must be within ``tolerance_m`` of ``(d1 + d2) / 2`` (the path length is exact and
+    range is what a radar measures best) and its bearing must lie between the bearings of
+    the direct and the image legs, widened by ``tolerance_m`` at its range (where in that
+    sector the angle spectrum peaks depends on the antennas).
+    """
+    for ax, ay, bx, by in walls:
+        a = np.array([ax, ay])
+        b = np.array([bx, by])
+        d = b - a
+        side_s = d[0] * (sensor_xy[1] - a[1]) - d[1] * (sensor_xy[0] - a[0])
+        side_p = d[0] * (stronger_xy[1] - a[1]) - d[1] * (stronger_xy[0] - a[0])
+        if side_p * side_s <= 0.0:
+            continue
+        img = mirror_point(stronger_xy, a, b)
+        if _single_bounce_leg(candidate_xy, stronger_xy, img, sensor_xy, tolerance_m):
+            return True
+    return False
+
+
 def mirror_ghost(
     candidate_xy: F64,
     stronger_xy: F64,
@@ -114,7 +189,8 @@ def mirror_ghost(
     sensor_xy: F64,
     tolerance_m: float,
 ) -> bool:
-    """Is ``candidate_xy`` the multipath image of ``stronger_xy`` across one of ``walls``?
+    """Is ``candidate_xy`` the double-bounce image of ``stronger_xy`` across one of
+    ``walls``?
 
     Parameters
     ----------

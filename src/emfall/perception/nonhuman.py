@@ -158,6 +158,21 @@ class HumanVoter:
             self._human_since = None
         return human or self.latched
 
+    def restart(self) -> None:
+        """Restart the latch clock (not once latched): the human verdict has to hold
+        ``latch_s`` again from the next vote."""
+        if not self.latched:
+            self._human_since = None
+
+    def held_s(self, t_s: float) -> float:
+        """Seconds the current human verdict has held at ``t_s`` (``inf`` once latched,
+        ``-inf`` without a human verdict now)."""
+        if self.latched:
+            return math.inf
+        if self._human_since is None or not self._human_now():
+            return -math.inf
+        return t_s - self._human_since
+
     @property
     def is_human(self) -> bool:
         """The verdict now (no new vote)."""

@@ -198,6 +198,8 @@ class PerceptionStage:
             vote_window_s=pc.vote_window_s,
             vote_share=pc.vote_share,
             human_latch_s=pc.human_latch_s,
+            human_report_s=pc.human_report_s,
+            mirror_single_tolerance_m=pc.mirror_single_tolerance_m,
         )
         self.tracker = MultiTargetTracker(self.params, self.walls, pc.mirror_tolerance_m)
         self.radar_source = RadarTrackSource(self.params, self.walls, pc.mirror_tolerance_m)

@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
 from emfall.perception import ekf
-from emfall.perception.ghosts import GhostConfidence, mirror_ghost
+from emfall.perception.ghosts import GhostConfidence, mirror_ghost, single_bounce_ghost
 from emfall.perception.nonhuman import HumanVoter, visible_band
 from emfall.types import POINT_DTYPE, Track, TrackStatus, readonly
 
@@ -59,6 +59,11 @@ _DOWN_SETTLE_S = 2.0
 #: calibration.md E: the tracker's z settles at 0.30 m) with this time constant (s).
 _LYING_CENTRE_M = 0.3
 _SETTLE_TAU_S = 0.4
+#: The single-bounce ghost score (share of frames at an older track's single-bounce spot) is a
+#: running mean over this (s; a plain mean while the track is younger); at or above
+#: _BOUNCE_SHARE the track is a ghost for now.
+_BOUNCE_TAU_S = 1.0
+_BOUNCE_SHARE = 0.5
 #: Time constant (s) with which the human vote's reference point rate forgets.
 _RATE_MEMORY_S = 10.0
 
@@ -120,6 +125,10 @@ class TrackerParams:
     vote_window_s: float = 2.0
     vote_share: float = 0.6
     human_latch_s: float = 1.5
+    #: A track is reported human (``Track.is_human``) once its human verdict has held this
+    #: long (s) or latched: a ghost or clutter blip that reads tall for a few frames is not
+    #: a person.
+    human_report_s: float = 0.15
     #: A latched human track whose centre is below this (m) is down (fallen, lying on the
     #: floor): its horizontal velocity is zeroed and it is anchored where it lies.
     down_centre_z_m: float = 0.5
@@ -141,6 +150,8 @@ class TrackerParams:
     exit_range_m: float = 6.5
     #: Height below which a lost track counts as low (lying, sitting): kept as still (m).
     low_height_m: float = 1.0
+    #: Range tolerance (m) of the single-bounce ghost rule (with a room map; 0 = off).
+    mirror_single_tolerance_m: float = 0.2
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -211,6 +222,11 @@ class _Live:
     speeds: deque[tuple[float, float, float, float]] = field(default_factory=deque)
     was_high: bool = False
     mirror_ghost: bool = False
+    #: Share of recent frames at an older track's single-bounce ghost spot, frames scored,
+    #: and whether the share makes the track a ghost now.
+    bounce_score: float = 0.0
+    bounce_frames: int = 0
+    bounce_ghost: bool = False
     last_detected_s: float = -math.inf
     duplicate: bool = False
 
@@ -282,28 +298,53 @@ class MultiTargetTracker:
         them become a weak measurement (no birth)."""
         return [(tr.x[0], tr.x[1]) for tr in self._tracks if tr.ghost.ever_confirmed]
 
-    def apply_mirror_rule(self, walls: F64, sensor_xy: F64, tolerance_m: float) -> None:
-        """Mark tracks at the mirror image of a stronger track across a wall as ghosts.
+    def apply_mirror_rule(
+        self, walls: F64, sensor_xy: F64, tolerance_m: float, dt_s: float | None = None
+    ) -> None:
+        """Mark tracks at a multipath ghost position of a stronger track off a wall.
 
-        "Stronger" = older (an image appears after its real target). A marked track is never
-        human again. A track that has already latched the human verdict is never marked: the
-        rule runs from a track's first frame, so an image is caught long before it could
-        latch, while a latched person who comes to stand where an older track's image would
-        be is a map error (walls given in another frame, a wall a little off), not a ghost.
+        "Stronger" = older (an image appears after its real target). A track at the mirror
+        image (double bounce, within ``tolerance_m``) is a ghost for good: never human again.
+        With ``mirror_single_tolerance_m`` > 0 a track is also scored, frame by frame (``dt_s``,
+        default the frame period), for sitting where an older track's single-bounce ghost
+        appears (:func:`~emfall.perception.ghosts.single_bounce_ghost`); while that share of
+        its recent frames is at least one half it is a ghost: not human, and its human
+        verdict's latch clock restarts (a real person walking through such a spot is human
+        again once they leave it). A track that has already latched the human verdict is
+        never marked: the rules run from a track's first frame, so an image is caught long
+        before it could latch, while a latched person who comes to stand where an older
+        track's image would be is a map error (walls given in another frame, a wall a little
+        off), not a ghost.
         """
         tracks = self._tracks
-        if len(tracks) < 2:
-            return
+        single = self.params.mirror_single_tolerance_m
+        dt = self.period_s if dt_s is None else dt_s
         for a in tracks:
             if a.mirror_ghost or a.voter.latched:
+                a.bounce_ghost = False
                 continue
+            hit = False
             for b in tracks:
-                if b is a or b.born_s >= a.born_s or b.mirror_ghost:
+                if b is a or b.born_s >= a.born_s or b.mirror_ghost or b.bounce_ghost:
                     continue
                 if mirror_ghost(a.x[:2], b.x[:2], walls, sensor_xy, tolerance_m):
                     a.mirror_ghost = True
                     a.is_human = False
                     break
+                if single > 0.0 and not hit:
+                    hit = single_bounce_ghost(a.x[:2], b.x[:2], walls, sensor_xy, single)
+            if a.mirror_ghost or single <= 0.0:
+                a.bounce_ghost = False
+                continue
+            if a.frame_points.shape[0] == 0:
+                continue  # no points of its own this frame: no evidence either way
+            a.bounce_frames += 1
+            w = max(1.0 / a.bounce_frames, min(1.0, dt / _BOUNCE_TAU_S))
+            a.bounce_score += w * (float(hit) - a.bounce_score)
+            a.bounce_ghost = a.bounce_score >= _BOUNCE_SHARE
+            if a.bounce_ghost:
+                a.is_human = False
+                a.voter.restart()
 
     # ------------------------------------------------------------------ step
 
@@ -391,8 +432,12 @@ class MultiTargetTracker:
                 keep.append(tr)
         self._tracks = keep
         self.deaths += len(removed)
-        if self.walls is not None and self.mirror_tolerance_m > 0.0:
-            self.apply_mirror_rule(self.walls, sensor_w[:2], self.mirror_tolerance_m)
+        if self.walls is not None and (
+            self.mirror_tolerance_m > 0.0 or prm.mirror_single_tolerance_m > 0.0
+        ):
+            self.apply_mirror_rule(
+                self.walls, sensor_w[:2], self.mirror_tolerance_m, dt if dt > 0.0 else None
+            )
         out = [self._emit(tr, t_s, frame_time_s) for tr in keep]
         out.extend(self._emit(tr, t_s, frame_time_s) for tr in removed)
         return tuple(out)
@@ -705,7 +750,9 @@ class MultiTargetTracker:
             # the elevation is coarse, but gives a fraction of its points): cannot vote yes
             h_thr = math.inf
         human = tr.voter.vote(t_s, vote_height, median, n, h_thr, m_thr)
-        tr.is_human = human and tr.ghost.ever_confirmed and not tr.mirror_ghost
+        tr.is_human = (
+            human and tr.ghost.ever_confirmed and not tr.mirror_ghost and not tr.bounce_ghost
+        )
 
     def _thresholds(self, tr: _Live) -> tuple[float, float]:
         """The vote's height and median thresholds at the track's place (m).
@@ -865,7 +912,11 @@ class MultiTargetTracker:
             is_human=tr.is_human
             and (
                 tr.voter.latched
-                or t_s - tr.last_update_s <= max(self.params.coast_after_s, self.detection_window_s)
+                or (
+                    t_s - tr.last_update_s
+                    <= max(self.params.coast_after_s, self.detection_window_s)
+                    and tr.voter.held_s(t_s) >= self.params.human_report_s
+                )
             ),
             confidence=tr.ghost.confidence,
             age_s=t_s - tr.born_s,
