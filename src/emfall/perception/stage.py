@@ -67,11 +67,15 @@ _FULL_THRESHOLD_SPEED_MPS = 0.3
 _RANSAC_MIN_INLIERS = 10
 #: ... when within this of the odometry's velocity (m/s); beyond, odometry is kept.
 _RANSAC_MAX_DISAGREEMENT_MPS = 0.3
-#: ... and only when odometry says the sensor moves at least this fast (m/s). A radar
-#: standing still has removed the static world (static clutter removal), so the points left
-#: are movers, and a fit to a walking person's points is not the sensor's velocity (measured
-#: on simulated S5 days with a following robot: below 0.05 m/s 35 of 170 checks "disagreed"
-#: by up to 7 m/s; above it 3 of 939).
+#: Below this odometry speed (m/s) a fit beyond _RANSAC_MAX_DISAGREEMENT_MPS is not counted
+#: as odometry disagreeing: a radar standing still has removed most of the static world, so
+#: such a fit is to movers (a walking person), not the sensor (simulated S5 days with a
+#: following robot: below 0.05 m/s 35 of 170 checks "disagreed" by up to 7 m/s; above it 3 of
+#: 939). A fit within the band is still used: while odometry reads (nearly) still the sensor
+#: may move all the same (odometry error, the start or end of a step) and the static world
+#: is then in the cloud; not compensating it lets that clutter onto the tracks (the walking
+#: scenes of benchmarks/perception.py without such fits: false human tracks 3.4 -> 9.8 per
+#: minute, MOTA 0.38 -> -0.11).
 _RANSAC_MIN_ODOM_SPEED_MPS = 0.05
 #: Horizontal variance floor (m²) of a measurement made of loose, unclustered points.
 _LOOSE_VAR_M2 = 0.4**2
@@ -428,16 +432,13 @@ class PerceptionStage:
         The RANSAC estimate from the static points when it is supported by at least
         ``_RANSAC_MIN_INLIERS`` points and agrees with odometry within
         ``_RANSAC_MAX_DISAGREEMENT_MPS`` (it sees the gait bob and wheel slip that odometry
-        misses); odometry otherwise, and always while odometry says the sensor is (nearly)
-        still (``_RANSAC_MIN_ODOM_SPEED_MPS``: only movers are left in the cloud then). The
-        disagreement of every check made is reported in ``health``.
+        misses, also while odometry reads still); odometry otherwise. The
+        disagreement is reported in ``health``, except for a fit beyond the band while
+        odometry says the sensor is (nearly) still (``_RANSAC_MIN_ODOM_SPEED_MPS``): that is a
+        fit to movers, the static world having been removed.
         """
         pc = self.pc
-        if (
-            pc.ransac_iterations <= 0
-            or xyz_s.shape[0] < 8
-            or float(v_odom_s @ v_odom_s) < _RANSAC_MIN_ODOM_SPEED_MPS**2
-        ):
+        if pc.ransac_iterations <= 0 or xyz_s.shape[0] < 8:
             return v_odom_s
         planar = bool(np.all(xyz_s[:, 2] == 0.0))
         est = ransac_ego_velocity(
@@ -456,6 +457,10 @@ class PerceptionStage:
             ref[2] = 0.0
             v[2] = v_odom_s[2]
         gap = float(np.linalg.norm(v - ref))
+        if gap > _RANSAC_MAX_DISAGREEMENT_MPS and float(v_odom_s @ v_odom_s) < (
+            _RANSAC_MIN_ODOM_SPEED_MPS**2
+        ):
+            return v_odom_s  # standing still: a fit to movers, not a disagreement
         self.health.ego_velocity_disagreement_mps = gap
         self.health.ego_velocity_checks += 1
         if inliers >= _RANSAC_MIN_INLIERS and gap <= _RANSAC_MAX_DISAGREEMENT_MPS:
