@@ -44,6 +44,10 @@ from emfall.eval.robustness import perceive
 from emfall.inference.detector import FallDetector, load_detector_models
 
 REAL_MOUNTS = ((1.2, 0.0, 0.055), (1.7, 8.0, 0.1), (2.2, 15.0, 0.055), (2.2, 8.0, 0.1))
+#: --full: every mount of benchmarks/realistic.py's grid.
+REAL_MOUNTS_FULL = tuple(
+    (h, tilt, p) for h in (1.2, 1.7, 2.2) for tilt in (0.0, 8.0, 15.0) for p in (0.055, 0.1)
+)
 REAL_VARIANTS = {"3dpt": ("3dpt", "points"), "pose": ("pose", "points"), "track": ("3dpt", "track")}
 
 
@@ -71,9 +75,11 @@ def _descent_start(t: np.ndarray, h: np.ndarray, t_impact: float) -> float:
     return float(t[high[-1]]) if high.size else float(t[0])
 
 
-def perceive_realistic(base: EmfallConfig, seed: int, log: Any) -> list[Item]:
+def perceive_realistic(
+    base: EmfallConfig, seed: int, log: Any, mounts: Any = REAL_MOUNTS
+) -> list[Item]:
     out: list[Item] = []
-    for mount in REAL_MOUNTS:
+    for mount in mounts:
         for variant, (profile, source) in REAL_VARIANTS.items():
             for act in ACTIVITIES:
                 case = RealisticCase(act, *mount, profile, source, seed=seed * 1000)  # type: ignore[arg-type]
@@ -217,6 +223,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=None, help="realistic 0 / sim 11 by default")
     ap.add_argument("--lag", type=float, default=0.5, help="seconds after the impact (0.5)")
     ap.add_argument("--cache", default="", help="directory caching the perception")
+    ap.add_argument("--full", action="store_true", help="realistic: all 18 mounts (4 otherwise)")
     args = ap.parse_args()
     base = EmfallConfig()
     inf = dataclasses.replace(
@@ -229,7 +236,8 @@ def main() -> None:
     for kind in kinds:
         seed = args.seed if args.seed is not None else (0 if kind == "realistic" else 11)
         started = time.perf_counter()
-        path = Path(args.cache) / f"drop_auroc_{kind}_{seed}.pkl" if args.cache else None
+        tag = f"{kind}_{seed}" + ("_full" if args.full and kind == "realistic" else "")
+        path = Path(args.cache) / f"drop_auroc_{tag}.pkl" if args.cache else None
         if path is not None and path.is_file():
             items = pickle.loads(path.read_bytes())  # our own cache, written below
         else:
@@ -237,7 +245,11 @@ def main() -> None:
             def log(s: str) -> None:
                 print(s, file=sys.stderr, flush=True)
 
-            items = (perceive_realistic if kind == "realistic" else perceive_sim)(base, seed, log)
+            if kind == "realistic":
+                mounts = REAL_MOUNTS_FULL if args.full else REAL_MOUNTS
+                items = perceive_realistic(base, seed, log, mounts)
+            else:
+                items = perceive_sim(base, seed, log)
             if path is not None:
                 path.parent.mkdir(parents=True, exist_ok=True)
                 path.write_bytes(pickle.dumps(items))

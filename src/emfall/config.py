@@ -632,6 +632,11 @@ class MlpConfig:
     #: Training positives are the frames whose time minus label_delay_s lies in the drop
     #: phase (s): the features pool the last height_window_s, so they see a descent late.
     label_delay_s: float = 0.25
+    #: Fall sequences also give negatives: the fallen subject's frames from
+    #: post_fall_negatives_s (s) after the (delayed) drop phase's end on (lying still is not
+    #: dropping; without them the model reads "low" as "dropping" and a drop episode never
+    #: closes on a fallen person). 0 = off (the paper: negatives from non-fall sequences only).
+    post_fall_negatives_s: float = 1.0
     #: Altered copies of every training track (emfall.eval.training): 0 = none.
     augment_copies: int = 3
     #: Height scale drawn from [augment_scale_min, augment_scale_max] per copy.
@@ -651,6 +656,7 @@ class MlpConfig:
 
     def __post_init__(self) -> None:
         _in_range("label_delay_s", self.label_delay_s, 0.0, 5.0)
+        _in_range("post_fall_negatives_s", self.post_fall_negatives_s, 0.0, 60.0)
         _in_range("augment_copies", self.augment_copies, 0, 100)
         _in_range("augment_scale_min", self.augment_scale_min, 0.1, 10.0)
         _in_range("augment_scale_max", self.augment_scale_max, self.augment_scale_min, 10.0)

@@ -170,3 +170,38 @@ def test_augmented_copies_vary_heights_density_and_frame_rate() -> None:
     again = augment_series(base, np.random.default_rng(5), mlp)[0]
     first = augment_series(base, np.random.default_rng(5), mlp)[0]
     np.testing.assert_array_equal(again.xyz, first.xyz)
+
+
+def test_a_fallen_person_lying_still_gives_negatives_after_the_drop() -> None:
+    from types import SimpleNamespace
+
+    from emfall.eval.tracks import SequenceTracks
+    from emfall.eval.training import training_rows
+
+    frames = person_tracks(fall_profile(8.0), 12.0, seed=3, points_per_frame=4)
+    t = np.array([tt for tt, _trs in frames])
+    drop = (t >= 8.0) & (t <= 8.6)  # fall_profile(8.0): 1.1 m -> 0.2 m over 0.6 s
+    data = SequenceTracks(
+        info=SimpleNamespace(is_fall=True, seq_id="synthetic-F000"),
+        t=t,
+        frames=[trs for _tt, trs in frames],
+        drop=drop,
+        subject_xy=np.tile([2.0, 1.0], (t.shape[0], 1)),
+        t_impact_s=8.0,
+    )
+
+    def rows(post_s: float):
+        mlp = MlpConfig(post_fall_negatives_s=post_s, augment_copies=0)
+        return training_rows([data], InferenceConfig(mlp=mlp), "points")
+
+    paper, ours = rows(0.0), rows(1.0)
+    # the paper's labelling: the drop phase (delayed by label_delay_s) only, all positive
+    assert paper.y.all()
+    assert paper.y.sum() == ours.y.sum() == np.count_nonzero(drop)
+    # ours: every frame from 1 s after the delayed drop (ends 8.6 + 0.25 s) on is a negative,
+    # a person lying low
+    negatives = ~ours.y
+    expected = np.count_nonzero(t >= 8.6 + 0.25 + 1.0)
+    assert expected > 30
+    assert abs(np.count_nonzero(negatives) - expected) <= 1  # one frame of the 55 ms grid
+    assert np.all(ours.X[negatives, 0] < 0.5)

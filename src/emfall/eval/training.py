@@ -2,8 +2,10 @@
 
 Positives: the drop-phase frames (dataset ``drop``, delayed by ``[inference.mlp]
 label_delay_s`` onto the features' clock) of the main subject's track in fall sequences;
-negatives: every frame of every followed track in non-fall sequences. Other frames of fall
-sequences are not used (the paper's labelling). Features come from the tracks
+negatives: every frame of every followed track in non-fall sequences and, beyond the paper,
+the main subject's frames from ``post_fall_negatives_s`` after the (delayed) drop phase's end
+on (a person lying still after a fall is not dropping). Other frames of fall sequences are
+not used. Features come from the tracks
 perception produced (``tracks.pipeline_tracks``), computed exactly as the online detector
 computes them: a track is followed from its first human, non-tentative frame on.
 
@@ -172,8 +174,12 @@ def training_rows(
                     j = np.searchsorted(data.t, data.t - mlp.label_delay_s, side="right") - 1
                     drop = np.where(j >= 0, data.drop[np.maximum(j, 0)], False)
                 label: NDArray[np.bool_] | None = drop[idx] & near
+                post = np.zeros(idx.shape[0], dtype=bool)
+                if mlp.post_fall_negatives_s > 0.0 and drop.any():
+                    t_end = float(data.t[np.flatnonzero(drop)[-1]])
+                    post = (data.t[idx] >= t_end + mlp.post_fall_negatives_s) & near
             else:
-                label = None
+                label = post = None
             base = series_from_tracks(trs, mode)
             rng = np.random.default_rng([mlp.seed, zlib.crc32(data.info.seq_id.encode()), tid])
             for copy in range(copies + 1):
@@ -185,11 +191,11 @@ def training_rows(
                 standing = standing_series(
                     series.t, feats[:, 0], age == 0.0, rule.standing_window_s, rule.standing_min_m
                 )
-                if label is not None:
-                    keep = label[frames]
+                if label is not None and post is not None:
+                    keep = label[frames] | post[frames]
                     xs.append(feats[keep])
                     ss.append(standing[keep])
-                    ys.append(np.ones(int(np.count_nonzero(keep)), dtype=bool))
+                    ys.append(label[frames][keep])
                 else:
                     xs.append(feats)
                     ss.append(standing)
