@@ -774,6 +774,11 @@ class RuleConfig:
     #: fall (10-90 % in 1.1 s, p90 1.6 s, a slow controlled fall 1.9 s: calibration.md E).
     #: 0 = off.
     max_descent_s: float = 3.0
+    #: z1's drop read where it happened (pre_fall_on_drop) counts only when H_avg itself
+    #: shows a drop of at least this much (m): the drop led up to t_f without a pause (a
+    #: kneel, a hold and a further descent to the floor is a lying down). 0 = off. Meant for
+    #: models whose drop episodes end at the impact (post_fall_negatives_s > 0).
+    drop_span_recent_m: float = 0.0
     #: Field-of-view floor: a fixed radar with a half elevation field of view of
     #: ``[perception] elevation_fov_deg`` cannot report a point below
     #: z_edge(r) = H - r * tan(tilt + fov) at horizontal range r (calibration.md G: points
@@ -790,6 +795,7 @@ class RuleConfig:
         _in_range("fov_edge_max_m", self.fov_edge_max_m, 0.0, 3.0)
         _in_range("settle_relative_max", self.settle_relative_max, 0.05, 1.0)
         _in_range("max_descent_s", self.max_descent_s, 0.0, 30.0)
+        _in_range("drop_span_recent_m", self.drop_span_recent_m, 0.0, 3.0)
         _in_range("settle_window_s", self.settle_window_s, 0.05, 30.0)
         _in_range("drop_min_start_m", self.drop_min_start_m, 0.0, 3.0)
         _in_range("min_human_s", self.min_human_s, 0.0, 60.0)

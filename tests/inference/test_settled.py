@@ -63,9 +63,26 @@ def test_settled_check_can_be_switched_off() -> None:
 
 @pytest.mark.parametrize(("span", "z1"), [(0.0, False), (0.29, False), (0.31, True)])
 def test_z1_reads_the_drop_span(span: float, z1: bool) -> None:
-    v = _values(H_avg=-0.1, drop_span_m=span)
+    v = _values(H_avg=-0.2, drop_span_m=span)
     assert decide(v, RuleConfig(), drop_threshold=0.5).z1 is z1
     assert not decide(v, RuleConfig(pre_fall_on_drop=False), drop_threshold=0.5).z1
+
+
+@pytest.mark.parametrize(
+    ("H_avg", "recent_m", "z1"),
+    [
+        (-0.2, 0.15, True),  # the drop led up to t_f
+        (-0.1, 0.15, False),  # a pause since (a kneel, a hold): the span no longer counts
+        (0.05, 0.15, False),
+        (-0.1, 0.0, True),  # gate off
+    ],
+)
+def test_z1_reads_the_drop_span_only_when_it_is_recent(
+    H_avg: float, recent_m: float, z1: bool
+) -> None:
+    v = _values(H_avg=H_avg, drop_span_m=0.9)
+    cfg = RuleConfig(drop_span_recent_m=recent_m)
+    assert decide(v, cfg, drop_threshold=0.5).z1 is z1
 
 
 def _detector(**rule: float) -> FallDetector:

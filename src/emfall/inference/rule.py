@@ -338,7 +338,11 @@ def decide(
         # reading of it on the H_avg window (which a late or early t_f may miss).
         if values.physical:
             margin = max(margin, values.drop_m - config.tau_dh_m)
-        if config.pre_fall_on_drop:
+        # ... but only a drop that led up to t_f (H_avg shows it too): a kneel, a hold and a
+        # further descent to the floor is a lying down (drop_span_recent_m; 0 = off)
+        h = values.H_avg
+        recent = config.drop_span_recent_m <= 0.0 or -h >= config.drop_span_recent_m
+        if config.pre_fall_on_drop and recent:
             margin = max(margin, values.drop_span_m - config.tau_dh_m)
         z1 = margin > 0.0
         soft.append(_soft(margin, 0.1))
