@@ -3,12 +3,16 @@ given profile, sparse points, optional silence after a fall."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import numpy as np
 
+from emfall.config import InferenceConfig
+from emfall.inference.detector import FallDetector
+from emfall.inference.features import TRACK_COLUMNS
 from emfall.inference.mlp import DropMLP
-from emfall.types import POINT_DTYPE, Track, empty_points
+from emfall.types import POINT_DTYPE, FallEvent, Track, empty_points
 
 
 def make_points(rng: np.random.Generator, n: int, cx: float, cy: float, h: float, lying: bool):
@@ -106,3 +110,20 @@ def rule_model(columns: tuple[int, ...] = (0, 1, 2, 3, 4, 5)) -> DropMLP:
     m.scale_ = np.ones(len(columns))
     m._prepare()
     return m
+
+
+def rule_detector(**rule: float) -> FallDetector:
+    """A detector whose D is the rule model (points and track modes), with ``[inference.rule]``
+    overrides."""
+    cfg = InferenceConfig()
+    if rule:
+        cfg = dataclasses.replace(cfg, rule=dataclasses.replace(cfg.rule, **rule))
+    return FallDetector(cfg, {"points": rule_model(), "track": rule_model(TRACK_COLUMNS)})
+
+
+def fall_events(det: FallDetector, frames) -> list[FallEvent]:
+    """The ``fall`` events ``det`` raises over ``frames`` (``(t, tracks)`` pairs)."""
+    out: list[FallEvent] = []
+    for t, tracks in frames:
+        out.extend(e for e in det.update(tracks, t) if e.kind == "fall")
+    return out

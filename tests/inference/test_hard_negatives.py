@@ -5,31 +5,11 @@ above the floor, and a track-only fall (TI centre heights, no points)."""
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 
 import numpy as np
 import pytest
-from synthetic import person_tracks, rule_model
-
-from emfall.config import InferenceConfig
-from emfall.inference.detector import FallDetector
-from emfall.inference.features import TRACK_COLUMNS
-from emfall.types import FallEvent
-
-
-def _detector(**rule: float) -> FallDetector:
-    cfg = InferenceConfig()
-    if rule:
-        cfg = dataclasses.replace(cfg, rule=dataclasses.replace(cfg.rule, **rule))
-    return FallDetector(cfg, {"points": rule_model(), "track": rule_model(TRACK_COLUMNS)})
-
-
-def _falls(det: FallDetector, frames) -> list[FallEvent]:
-    out: list[FallEvent] = []
-    for t, tracks in frames:
-        out.extend(e for e in det.update(tracks, t) if e.kind == "fall")
-    return out
+from synthetic import fall_events, person_tracks, rule_detector
 
 
 def _ramp(t: float, t0: float, dur: float, a: float, b: float) -> float:
@@ -57,13 +37,13 @@ def test_squat_is_no_fall_but_the_same_drop_to_the_floor_is(
     mount: tuple[float, float, float], tilt: float, top: float
 ) -> None:
     for period in (0.055, 0.1):
-        det = _detector()
+        det = rule_detector()
         det.set_fixed_radar(mount, tilt, 20.0)
         squat = person_tracks(_squat(top, 0.45), 14.0, period_s=period, points_per_frame=2)
-        assert _falls(det, squat) == []
+        assert fall_events(det, squat) == []
         det.reset()
         fall = person_tracks(_squat(top, 0.15), 8.0, period_s=period, points_per_frame=2)
-        falls = _falls(det, fall)
+        falls = fall_events(det, fall)
         assert len(falls) == 1
         assert falls[0].evidence["standing_m"] == pytest.approx(top, abs=0.15)
 
@@ -79,14 +59,14 @@ def _staged_lie(t: float) -> float:
 
 @pytest.mark.parametrize("period", [0.055, 0.1])
 def test_staged_lying_down_on_the_floor_is_no_fall(period: float) -> None:
-    det = _detector()
+    det = rule_detector()
     frames = person_tracks(_staged_lie, 18.0, period_s=period, points_per_frame=2)
-    assert _falls(det, frames) == []
+    assert fall_events(det, frames) == []
     assert det.judged  # the kneel was proposed, and rejected: it stopped at knee height
     # a fall from standing to the floor in the same place is one
     det.reset()
     fast = person_tracks(lambda t: _ramp(t, 3.0, 1.2, 1.5, 0.2), 8.0, period_s=period)
-    falls = _falls(det, fast)
+    falls = fall_events(det, fast)
     assert len(falls) == 1
     assert falls[0].evidence["descent_s"] < det.config.rule.max_descent_s
 
@@ -102,24 +82,24 @@ def test_fall_seen_by_a_radar_that_cannot_see_the_floor(period: float) -> None:
     # height it can report there is 0.60 m
     radar = ((0.2, 0.0, 1.7), 8.0, 20.0)
     frames = person_tracks(_edge_fall, 10.0, period_s=period, points_per_frame=2, lying_below_m=0.7)
-    det = _detector()
+    det = rule_detector()
     det.set_fixed_radar(*radar)
-    falls = _falls(det, frames)
+    falls = fall_events(det, frames)
     assert len(falls) == 1
     assert falls[0].evidence["edge_m"] == pytest.approx(0.605, abs=0.01)
     # without the field-of-view floor (or without knowing the mount) it reads as a seat
-    off = _detector(fov_edge_margin_m=0.0)
+    off = rule_detector(fov_edge_margin_m=0.0)
     off.set_fixed_radar(*radar)
-    assert _falls(off, frames) == []
-    unknown = _detector()
-    assert _falls(unknown, frames) == []
+    assert fall_events(off, frames) == []
+    unknown = rule_detector()
+    assert fall_events(unknown, frames) == []
     # a radar that cannot see below 1.2 m there cannot tell a fall from a seat: no alarm
-    high = _detector()
+    high = rule_detector()
     high.set_fixed_radar((0.2, 0.0, 2.2), 0.0, 20.0)
     high_frames = person_tracks(
         lambda t: _ramp(t, 3.0, 0.8, 1.6, 1.45), 10.0, period_s=period, lying_below_m=1.5
     )
-    assert _falls(high, high_frames) == []
+    assert fall_events(high, high_frames) == []
 
 
 @pytest.mark.parametrize("period", [0.055, 0.1])
@@ -128,11 +108,11 @@ def test_track_only_fall_and_squat(period: float) -> None:
     fall = person_tracks(
         lambda t: _ramp(t, 3.0, 1.0, 1.6, 0.3), 9.0, period_s=period, source="radar"
     )
-    det = _detector()
-    falls = _falls(det, fall)
+    det = rule_detector()
+    falls = fall_events(det, fall)
     assert len(falls) == 1
     assert falls[0].evidence["track_only"] == 1.0
     det.reset()
     squat = person_tracks(_squat(1.6, 0.45), 14.0, period_s=period, source="radar")
-    assert _falls(det, squat) == []
+    assert fall_events(det, squat) == []
     assert np.isfinite(falls[0].evidence["descent_s"])

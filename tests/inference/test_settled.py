@@ -7,13 +7,10 @@ import dataclasses
 
 import numpy as np
 import pytest
-from synthetic import fall_profile, person_tracks, rule_model
+from synthetic import fall_events, fall_profile, person_tracks, rule_detector
 
-from emfall.config import InferenceConfig, RuleConfig
-from emfall.inference.detector import FallDetector
-from emfall.inference.features import TRACK_COLUMNS
+from emfall.config import RuleConfig
 from emfall.inference.rule import StageValues, decide, drop_span, settled_height
-from emfall.types import FallEvent
 
 
 def test_drop_span_reads_the_descent_anywhere_in_the_episode() -> None:
@@ -85,20 +82,6 @@ def test_z1_reads_the_drop_span_only_when_it_is_recent(
     assert decide(v, cfg, drop_threshold=0.5).z1 is z1
 
 
-def _detector(**rule: float) -> FallDetector:
-    cfg = InferenceConfig()
-    if rule:
-        cfg = dataclasses.replace(cfg, rule=dataclasses.replace(cfg.rule, **rule))
-    return FallDetector(cfg, {"points": rule_model(), "track": rule_model(TRACK_COLUMNS)})
-
-
-def _falls(det: FallDetector, frames) -> list[FallEvent]:
-    out: list[FallEvent] = []
-    for t, tracks in frames:
-        out.extend(e for e in det.update(tracks, t) if e.kind == "fall")
-    return out
-
-
 @pytest.mark.parametrize("period", [0.055, 0.1])
 def test_sparse_post_fall_cloud_gives_one_event(period: float) -> None:
     # 1 point per frame, every other frame empty after the fall (real 3DPT, calibration H)
@@ -109,7 +92,7 @@ def test_sparse_post_fall_cloud_gives_one_event(period: float) -> None:
         points_per_frame=1,
         silent=lambda t: t > 3.6 and int(t / period) % 2 == 0,
     )
-    falls = _falls(_detector(), frames)
+    falls = fall_events(rule_detector(), frames)
     assert len(falls) == 1
     assert falls[0].evidence["settled_m"] < 0.4
     assert falls[0].evidence["drop_span_m"] > 0.7
@@ -121,14 +104,14 @@ def test_sit_then_silence_is_not_a_fall() -> None:
     frames = person_tracks(
         fall_profile(3.0, drop_s=0.5, top=1.3, floor=0.85), 12.0, silent=lambda t: t > 4.0
     )
-    det = _detector()
-    assert _falls(det, frames) == []
+    det = rule_detector()
+    assert fall_events(det, frames) == []
     assert not det.judged or all(v.settled_m > 0.6 for *_x, v in det.judged)
 
 
 def test_pet_with_a_fall_profile_never_alarms() -> None:
     frames = person_tracks(fall_profile(3.0), 12.0, is_human=False, points_per_frame=1)
-    assert _falls(_detector(), frames) == []
+    assert fall_events(rule_detector(), frames) == []
 
 
 def test_a_track_human_only_just_before_the_drop_opens_none() -> None:
@@ -137,12 +120,12 @@ def test_a_track_human_only_just_before_the_drop_opens_none() -> None:
         (t, tuple(dataclasses.replace(tr, is_human=t >= 2.8) for tr in trs)) for t, trs in frames
     ]
     # human 0.2 s before the descent: with a 2 s minimum no episode may open in time
-    assert _falls(_detector(min_human_s=2.0), late) == []
-    assert len(_falls(_detector(min_human_s=0.0), late)) == 1
+    assert fall_events(rule_detector(min_human_s=2.0), late) == []
+    assert len(fall_events(rule_detector(min_human_s=0.0), late)) == 1
     early = [
         (t, tuple(dataclasses.replace(tr, is_human=t >= 0.5) for tr in trs)) for t, trs in frames
     ]
-    assert len(_falls(_detector(min_human_s=2.0), early)) == 1
+    assert len(fall_events(rule_detector(min_human_s=2.0), early)) == 1
 
 
 def test_drop_span_ignores_descents_from_below_the_start_height() -> None:

@@ -255,6 +255,16 @@ def _reply_object(text: str) -> tuple[dict[str, Any], ActionKind]:
     return d, decision
 
 
+def _message(d: dict[str, Any]) -> str:
+    """The reply's message: present, not blank, at most ``MAX_MESSAGE_CHARS``."""
+    message = d.get("message")
+    if not isinstance(message, str) or not message.strip():
+        raise ReplyError("reply message is missing or empty")
+    if len(message) > MAX_MESSAGE_CHARS:
+        raise ReplyError(f"reply message is {len(message)} chars; at most {MAX_MESSAGE_CHARS}")
+    return message
+
+
 def parse_reply(text: str) -> LlmReply:
     """Parse the model's text (tolerates code fences around the object)."""
     d, decision = _reply_object(text)
@@ -265,11 +275,7 @@ def parse_reply(text: str) -> LlmReply:
         if not tid.is_integer():
             raise ReplyError(f"reply key 'track_id' must be an integer or null; got {tid!r}")
         tid = int(tid)
-    message = d.get("message")
-    if not isinstance(message, str) or not message.strip():
-        raise ReplyError("reply message is missing or empty")
-    if len(message) > MAX_MESSAGE_CHARS:
-        raise ReplyError(f"reply message is {len(message)} chars; at most {MAX_MESSAGE_CHARS}")
+    message = _message(d)
     return LlmReply(
         decision=decision,
         track_id=tid,
@@ -483,11 +489,7 @@ def parse_compact_reply(text: str) -> LlmReply:
     x, y = _opt_num(d, "x"), _opt_num(d, "y")
     if (x is None) != (y is None):
         raise ReplyError(f"reply keys 'x' and 'y' must both be numbers or both null; got {x}, {y}")
-    message = d.get("message")
-    if not isinstance(message, str) or not message.strip():
-        raise ReplyError("reply message is missing or empty")
-    if len(message) > MAX_MESSAGE_CHARS:
-        raise ReplyError(f"reply message is {len(message)} chars; at most {MAX_MESSAGE_CHARS}")
+    message = _message(d)
     return LlmReply(
         decision=decision,
         track_id=tid,

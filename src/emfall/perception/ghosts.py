@@ -152,6 +152,14 @@ def _single_bounce_leg(
     return -margin <= off <= span + margin
 
 
+def _side(p_xy: F64, a_xy: F64, b_xy: F64) -> float:
+    """Which side of the line a -> b ``p_xy`` lies on: the sign of the 2-D cross product
+    (0 on the line)."""
+    return float(
+        (b_xy[0] - a_xy[0]) * (p_xy[1] - a_xy[1]) - (b_xy[1] - a_xy[1]) * (p_xy[0] - a_xy[0])
+    )
+
+
 def single_bounce_ghost(
     candidate_xy: F64,
     stronger_xy: F64,
@@ -171,10 +179,7 @@ def single_bounce_ghost(
     for ax, ay, bx, by in walls:
         a = np.array([ax, ay])
         b = np.array([bx, by])
-        d = b - a
-        side_s = d[0] * (sensor_xy[1] - a[1]) - d[1] * (sensor_xy[0] - a[0])
-        side_p = d[0] * (stronger_xy[1] - a[1]) - d[1] * (stronger_xy[0] - a[0])
-        if side_p * side_s <= 0.0:
+        if _side(stronger_xy, a, b) * _side(sensor_xy, a, b) <= 0.0:
             continue
         img = mirror_point(stronger_xy, a, b)
         if _single_bounce_leg(candidate_xy, stronger_xy, img, sensor_xy, tolerance_m):
@@ -206,9 +211,6 @@ def mirror_ghost(
         img = mirror_point(stronger_xy, a, b)
         if float(np.hypot(*(img - candidate_xy))) > tolerance_m:
             continue
-        d = b - a
-        side_c = d[0] * (candidate_xy[1] - a[1]) - d[1] * (candidate_xy[0] - a[0])
-        side_s = d[0] * (sensor_xy[1] - a[1]) - d[1] * (sensor_xy[0] - a[0])
-        if side_c * side_s <= 0.0:
+        if _side(candidate_xy, a, b) * _side(sensor_xy, a, b) <= 0.0:
             return True
     return False
