@@ -101,3 +101,58 @@ def test_fixed_radar_world_is_floor_under_mount() -> None:
     # the antenna sits 2 m above the world's floor
     np.testing.assert_allclose(pose.T_WS[:3, 3], [0.05, 0.0, 2.0])
     assert EmfallConfig().perception.source == "auto"
+
+
+def _still_robot_stage() -> PerceptionStage:
+    cfg = load_config_dict({"radar": {"mount": {"height_m": 1.2, "x_m": 0.1}}})
+    return PerceptionStage(cfg)
+
+
+def test_a_still_robot_keeps_a_slow_walkers_doppler_in_an_empty_room() -> None:
+    """A person walking slowly (0.2 m/s, inside the 0.3 m/s band) towards a robot whose
+    odometry reads still, the static world already gone: a RANSAC fit to the one body agrees
+    with odometry within the band, yet it is the person's motion, not the sensor's. Its
+    inliers all look the same way (one body spans a few degrees), so it must not be used."""
+    stage = _still_robot_stage()
+    rng = np.random.default_rng(5)
+    n = 30
+    for k in range(20):
+        t = 0.055 * k
+        body = np.column_stack(
+            [rng.normal(3.0, 0.12, n), rng.normal(0.0, 0.12, n), rng.uniform(0.2, 1.7, n)]
+        )
+        vel = np.tile([-0.2, 0.0, 0.0], (n, 1))
+        state = RobotState(t, se2_transform(0.0, 0.0, 0.0), vx=0.01, vy=0.0, wz=0.0)
+        pose = stage._pose(t, state)
+        frame = frame_from_world(k, t, body, vel, pose.T_WS, pose.v_sensor_w)
+        _, world = stage._world_points(frame.points, pose)
+        assert world.shape[0] == n  # not compensated away as static
+        assert np.all(world["doppler"] < -0.1)  # still approaching at ~0.2 m/s
+    assert stage.health.ego_velocity_from_points == 0
+    assert stage.health.ego_velocity_conflicts == 0
+
+
+def test_a_swaying_still_robot_still_fits_its_velocity_to_the_static_scene() -> None:
+    """Odometry reads still but the sensor sways at 0.15 m/s: the static scene (wide in
+    azimuth) is fitted and compensated to ≈ 0 m/s, with a slow walker in it kept."""
+    stage = _still_robot_stage()
+    mount = stage.mount
+    rng = np.random.default_rng(6)
+    sway = np.array([0.0, 0.15, 0.0])
+    for k in range(20):
+        t = 0.055 * k
+        wall = np.column_stack(
+            [rng.uniform(2.0, 5.0, 40), rng.uniform(-3.0, 3.0, 40), rng.uniform(0.2, 2.0, 40)]
+        )
+        body = np.column_stack(
+            [rng.normal(3.0, 0.12, 10), rng.normal(0.5, 0.12, 10), rng.uniform(0.2, 1.7, 10)]
+        )
+        xyz = np.vstack([wall, body])
+        vel = np.vstack([np.zeros((40, 3)), np.tile([-0.2, 0.0, 0.0], (10, 1))])
+        state = RobotState(t, se2_transform(0.0, 0.0, 0.0), vx=0.01, vy=0.0, wz=0.0)
+        pose = stage._pose(t, state)
+        T_WS = se2_transform(0.0, 0.0, 0.0) @ mount.T_RS
+        frame = frame_from_world(k, t, xyz, vel, T_WS, sway)
+        _, world = stage._world_points(frame.points, pose)
+        assert world.shape[0] == 10  # the wall read static, the walker did not
+    assert stage.health.ego_velocity_from_points == 20

@@ -34,6 +34,7 @@ from emfall.types import RobotState
 __all__ = [
     "EgoPose",
     "OdometryBuffer",
+    "azimuth_spread_deg",
     "compensate_doppler",
     "ransac_ego_velocity",
 ]
@@ -202,6 +203,7 @@ def ransac_ego_velocity(
     inlier_mps: float = 0.1,
     planar: bool = False,
     min_inliers: int = 6,
+    min_spread_deg: float = 0.0,
 ) -> tuple[F64, int] | None:
     """Sensor velocity (sensor frame {S}) from static points' Doppler (RANSAC + least squares).
 
@@ -216,10 +218,16 @@ def ransac_ego_velocity(
     planar
         Solve only the two in-plane components (sensor x, y) when elevations carry no
         information (2-D clouds).
+    min_spread_deg
+        The inliers' azimuths (about the sensor's boresight) must spread at least this much
+        (standard deviation, degrees), else ``None``: points that all look the same way are
+        one body moving rigidly, whose Doppler fits a "sensor velocity" as well as the static
+        scene's does. Only a fit across a wide view is a fit to the static scene.
 
     Returns
     -------
-    ``(v_s (3,), inlier count)``, or ``None`` when fewer than ``min_inliers`` points agree.
+    ``(v_s (3,), inlier count)``, or ``None`` when fewer than ``min_inliers`` points agree
+    (or they spread less than ``min_spread_deg``).
     """
     n = int(xyz_s.shape[0])
     k = 2 if planar else 3
@@ -249,7 +257,21 @@ def ransac_ego_velocity(
             best, best_count = inl, c
     if best is None or best_count < min_inliers:
         return None
+    if min_spread_deg > 0.0 and azimuth_spread_deg(U[best]) < min_spread_deg:
+        return None
     v, *_ = np.linalg.lstsq(A[best], d[best], rcond=None)
     out = np.zeros(3)
     out[: v.shape[0]] = v
     return out, best_count
+
+
+def azimuth_spread_deg(U: F64) -> float:
+    """Standard deviation (degrees) of the azimuths of unit lines of sight ``U`` ``(N, ≥2)``.
+
+    Azimuth is ``atan2(x, y)`` in the sensor frame (TI convention: y along the boresight),
+    so the field of view (within ±90°) never wraps.
+    """
+    if U.shape[0] < 2:
+        return 0.0
+    az = np.arctan2(U[:, 0], U[:, 1])
+    return float(np.degrees(np.std(az)))

@@ -77,6 +77,18 @@ _RANSAC_MAX_DISAGREEMENT_MPS = 0.3
 #: scenes of benchmarks/perception.py without such fits: false human tracks 3.4 -> 9.8 per
 #: minute, MOTA 0.38 -> -0.11).
 _RANSAC_MIN_ODOM_SPEED_MPS = 0.05
+#: While odometry reads still (_RANSAC_MIN_ODOM_SPEED_MPS), a RANSAC fit counts only when its
+#: inliers' azimuths spread at least this much (standard deviation, degrees): one body moving
+#: rigidly fits a "sensor velocity" too (a person walking slower than
+#: _RANSAC_MAX_DISAGREEMENT_MPS towards a still robot, the static world gone, would be
+#: compensated away), but it spans a few degrees; the static scene spans the view. Simulated
+#: walking scenes (benchmarks/perception.py S1-S4, radar on the following robot): of 1,772
+#: fits, 88 spread under 12 deg with a median fitted speed of 0.6-1.0 m/s (movers); 1,581
+#: spread over 20 deg with a median 0.2 m/s (the static scene). Not applied while odometry
+#: reads motion: on the walking scenes S1-S8 that cost recall 0.889 -> 0.879 and MOTA
+#: 0.380 -> 0.320 (narrow fits while starting and stopping are mostly the static scene seen
+#: through a narrow sector).
+_RANSAC_MIN_SPREAD_DEG = 12.0
 #: Horizontal variance floor (m²) of a measurement made of loose, unclustered points.
 _LOOSE_VAR_M2 = 0.4**2
 
@@ -435,12 +447,14 @@ class PerceptionStage:
         misses, also while odometry reads still); odometry otherwise. The
         disagreement is reported in ``health``, except for a fit beyond the band while
         odometry says the sensor is (nearly) still (``_RANSAC_MIN_ODOM_SPEED_MPS``): that is a
-        fit to movers, the static world having been removed.
+        fit to movers, the static world having been removed. A fit whose inliers spread less
+        than ``_RANSAC_MIN_SPREAD_DEG`` in azimuth is no fit at all (one body, not the scene).
         """
         pc = self.pc
         if pc.ransac_iterations <= 0 or xyz_s.shape[0] < 8:
             return v_odom_s
         planar = bool(np.all(xyz_s[:, 2] == 0.0))
+        still = float(v_odom_s @ v_odom_s) < _RANSAC_MIN_ODOM_SPEED_MPS**2
         est = ransac_ego_velocity(
             xyz_s,
             d,
@@ -448,6 +462,7 @@ class PerceptionStage:
             iterations=pc.ransac_iterations,
             inlier_mps=pc.ransac_inlier_mps,
             planar=planar,
+            min_spread_deg=_RANSAC_MIN_SPREAD_DEG if still else 0.0,
         )
         if est is None:
             return v_odom_s
@@ -457,9 +472,7 @@ class PerceptionStage:
             ref[2] = 0.0
             v[2] = v_odom_s[2]
         gap = float(np.linalg.norm(v - ref))
-        if gap > _RANSAC_MAX_DISAGREEMENT_MPS and float(v_odom_s @ v_odom_s) < (
-            _RANSAC_MIN_ODOM_SPEED_MPS**2
-        ):
+        if gap > _RANSAC_MAX_DISAGREEMENT_MPS and still:
             return v_odom_s  # standing still: a fit to movers, not a disagreement
         self.health.ego_velocity_disagreement_mps = gap
         self.health.ego_velocity_checks += 1
