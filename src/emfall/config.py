@@ -484,8 +484,12 @@ class PerceptionConfig:
     #: Share of human votes in the window that makes a track human.
     vote_share: float = 0.6
     #: Seconds of human verdict after which the verdict is kept when the track goes low
-    #: (a person who was tall and then lies on the floor stays human).
-    human_latch_s: float = 1.5
+    #: (a person who was tall and then lies on the floor stays human), fixed radar.
+    human_latch_s: float = 1.0
+    #: The same for a radar on a robot (frames come with odometry): the residual clutter of
+    #: ego-motion compensation forms tall short-lived clusters next to people, and a latched
+    #: track that goes still coasts for still_coast_s, so the latch waits longer there.
+    human_latch_robot_s: float = 1.5
     #: A track is reported human once its human verdict has held this long (s) or latched
     #: (a ghost or clutter blip that reads tall for a few frames is not a person).
     human_report_s: float = 0.15
@@ -564,6 +568,7 @@ class PerceptionConfig:
         _positive("vote_window_s", self.vote_window_s)
         _in_range("vote_share", self.vote_share, 0.0, 1.0)
         _in_range("human_latch_s", self.human_latch_s, 0.0, 60.0)
+        _in_range("human_latch_robot_s", self.human_latch_robot_s, 0.0, 60.0)
         _in_range("human_report_s", self.human_report_s, 0.0, 60.0)
         _in_range("min_range_m", self.min_range_m, 0.0, 5.0)
         _in_range("static_doppler_mps", self.static_doppler_mps, 0.0, 2.0)

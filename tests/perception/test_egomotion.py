@@ -156,3 +156,25 @@ def test_a_swaying_still_robot_still_fits_its_velocity_to_the_static_scene() -> 
         _, world = stage._world_points(frame.points, pose)
         assert world.shape[0] == 10  # the wall read static, the walker did not
     assert stage.health.ego_velocity_from_points == 20
+
+
+def test_the_human_latch_waits_longer_on_a_robot_than_on_a_fixed_radar() -> None:
+    """human_latch_s (1.0 s) on a fixed radar, human_latch_robot_s (1.5 s) once frames come
+    with odometry: a robot's residual ego-motion clutter must not latch as fast."""
+    rng = np.random.default_rng(7)
+    latches = {}
+    for on_robot in (False, True):
+        stage = _still_robot_stage()
+        for k in range(10):
+            t = 0.055 * k
+            body = np.column_stack(
+                [rng.normal(3.0, 0.1, 12), rng.normal(0.0, 0.1, 12), rng.uniform(0.3, 1.7, 12)]
+            )
+            vel = np.tile([-0.8, 0.0, 0.0], (12, 1))
+            state = RobotState(t, se2_transform(0.0, 0.0, 0.0)) if on_robot else None
+            pose = stage._pose(t, state)
+            stage.step(frame_from_world(k, t, body, vel, pose.T_WS), state)
+        assert stage.tracker.on_robot is on_robot
+        (tr,) = stage.tracker._tracks
+        latches[on_robot] = tr.voter.latch_s
+    assert latches == {False: 1.0, True: 1.5}

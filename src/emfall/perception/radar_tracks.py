@@ -64,6 +64,9 @@ class RadarTrackSource:
 
     def __init__(self, params: TrackerParams, walls: F64 | None, mirror_tol_m: float) -> None:
         self.params = params
+        #: The radar rides a robot (frames come with odometry): new tracks latch after
+        #: ``human_latch_robot_s`` instead of ``human_latch_s``. Set by the stage.
+        self.on_robot = False
         self.walls = walls
         self.mirror_tol_m = mirror_tol_m
         self._live: dict[int, _RadarLive] = {}
@@ -128,7 +131,7 @@ class RadarTrackSource:
                         prm.human_min_points,
                         prm.vote_window_s,
                         prm.vote_share,
-                        prm.human_latch_s,
+                        prm.human_latch_robot_s if self.on_robot else prm.human_latch_s,
                         prm.human_min_votes,
                     ),
                     last_points_s=clock,

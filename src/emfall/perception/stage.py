@@ -214,6 +214,7 @@ class PerceptionStage:
             vote_window_s=pc.vote_window_s,
             vote_share=pc.vote_share,
             human_latch_s=pc.human_latch_s,
+            human_latch_robot_s=pc.human_latch_robot_s,
             human_report_s=pc.human_report_s,
             mirror_single_tolerance_m=pc.mirror_single_tolerance_m,
         )
@@ -338,6 +339,7 @@ class PerceptionStage:
         clock = self._advance_clock(t_frame)
         self._observe_period(frame, None if last is None else clock - last)
         pose = self._pose(t_frame, robot_state)
+        self.tracker.on_robot = self.radar_source.on_robot = self._had_odometry
         if self.pc.source == "radar" or (
             self.pc.source == "auto" and self._auto_radar(frame, t_frame)
         ):

@@ -124,7 +124,9 @@ class TrackerParams:
     human_min_rate_share: float = 0.3
     vote_window_s: float = 2.0
     vote_share: float = 0.6
-    human_latch_s: float = 1.5
+    #: Latch time of the human verdict on a fixed radar, and on a robot (``on_robot``).
+    human_latch_s: float = 1.0
+    human_latch_robot_s: float = 1.5
     #: A track is reported human (``Track.is_human``) once its human verdict has held this
     #: long (s) or latched: a ghost or clutter blip that reads tall for a few frames is not
     #: a person.
@@ -268,6 +270,9 @@ class MultiTargetTracker:
         self._tracks: list[_Live] = []
         self._next_id = 0
         self._t: float | None = None
+        #: The radar rides a robot (frames come with odometry): new tracks latch after
+        #: ``human_latch_robot_s`` instead of ``human_latch_s``. Set by the stage.
+        self.on_robot = False
         self.births = 0
         self.deaths = 0
         self._fq: dict[float, tuple[F64, F64]] = {}
@@ -828,7 +833,7 @@ class MultiTargetTracker:
                 prm.human_min_points,
                 prm.vote_window_s,
                 prm.vote_share,
-                prm.human_latch_s,
+                prm.human_latch_robot_s if self.on_robot else prm.human_latch_s,
                 prm.human_min_votes,
             ),
         )
