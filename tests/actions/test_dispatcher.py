@@ -103,3 +103,46 @@ def test_a_broken_outbox_still_delivers_directly(tmp_path: Path) -> None:
     box.close()  # every write now fails
     assert d.submit(_p(1))
     assert sink.got == ["id1"]
+
+
+def test_flush_waits_while_a_delivered_mark_is_being_written(tmp_path: Path) -> None:
+    """``pending`` never counts one sink's mark twice and so misses another sink's alert.
+
+    The window is held open: sink "a"'s "delivered" mark is written and its worker paused
+    before it forgets the seq; "b" is down. One alert is still owed to "b" throughout, so
+    ``pending`` must say 1 (it said 0 before the mark lock, and ``flush`` returned True
+    while "b" had nothing: a flaky disk-full test caught it).
+    """
+    box = AlertOutbox(tmp_path / "o.sqlite")
+    a, b = FlakySink("a"), FlakySink("b")
+    b.down.set()
+    marked, go = threading.Event(), threading.Event()
+    real_mark = box.mark_delivered
+
+    def slow_mark(seq: int, sink: str) -> None:
+        real_mark(seq, sink)
+        if sink == "a":
+            marked.set()
+            go.wait(5.0)
+
+    box.mark_delivered = slow_mark  # type: ignore[method-assign]
+    d = AlertDispatcher(box, [a, b], retry_initial_s=5.0, retry_max_s=5.0)
+    d.start()
+    d.submit(_p(0))
+    assert marked.wait(5.0)
+    seen: list[int] = []
+    reader = threading.Thread(target=lambda: seen.append(d.pending()))
+    reader.start()
+    reader.join(0.3)  # blocked on the mark lock, or (old code) already done with 0
+    go.set()
+    reader.join(5.0)
+    assert seen == [1]
+    assert a.got == ["id0"]
+    assert b.got == []
+    assert not d.flush(0.3)  # "b" still owes it
+    b.down.clear()
+    d.kick()
+    assert d.flush(5.0)
+    assert b.got == ["id0"]
+    assert d.close() == 0
+    box.close()

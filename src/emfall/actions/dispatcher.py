@@ -93,6 +93,10 @@ class AlertDispatcher:
         self._outbox_lock = threading.Lock()
         self._unstored: list[tuple[dict[str, Any], tuple[str, ...]]] = []
         self._unmarked: dict[str, set[int]] = {n: set() for n in names}
+        # Held while a worker writes a "delivered" mark and drops it from ``_unmarked``, and
+        # while ``pending`` reads both: otherwise ``pending`` could see the mark written and
+        # the seq still unmarked, subtract it twice and let ``flush`` return early.
+        self._mark_lock = threading.Lock()
         self._last_restore = 0.0
         #: The outbox's current error (``None`` while it works).
         self.outbox_error: str | None = None
@@ -213,12 +217,13 @@ class AlertDispatcher:
         """Undelivered (alert, sink) pairs (in the outbox, or in memory while it fails)."""
         with self._outbox_lock:
             waiting = sum(len(self.sinks) - len(got) for _, got in self._unstored)
+        with self._mark_lock:
             unmarked = sum(len(v) for v in self._unmarked.values())
-        try:
-            stored = sum(self.outbox.count_pending(s.name) for s in self.sinks)
-        except OutboxError as exc:
-            self._outbox_failed(exc)
-            return waiting
+            try:
+                stored = sum(self.outbox.count_pending(s.name) for s in self.sinks)
+            except OutboxError as exc:
+                self._outbox_failed(exc)
+                return waiting
         return stored + waiting - unmarked
 
     def flush(self, timeout_s: float) -> bool:
@@ -278,8 +283,7 @@ class AlertDispatcher:
         self._restore()
         unmarked = self._unmarked[sink.name]
         for seq in sorted(unmarked):  # deliveries whose mark could not be written
-            self.outbox.mark_delivered(seq, sink.name)
-            unmarked.discard(seq)
+            self._mark(seq, sink.name)
             self._outbox_ok()
         while True:
             with self._wake:
@@ -305,13 +309,18 @@ class AlertDispatcher:
                     return min(1.0, retry_delay_s(item.attempts + 1, self._initial, self._max))
                 unmarked.add(item.seq)  # delivered: not sent again even if the mark fails
                 self.delivered[sink.name] += 1
-                self.outbox.mark_delivered(item.seq, sink.name)
-                unmarked.discard(item.seq)
+                self._mark(item.seq, sink.name)
                 self._outbox_ok()
                 if sink.name in self._failing:
                     log.info("alert sink %s delivering again", sink.name)
                     del self._failing[sink.name]
                 self._notify(sink.name, item.payload)
+
+    def _mark(self, seq: int, sink: str) -> None:
+        """Write the "delivered" mark, then forget the seq as unmarked (atomic for ``pending``)."""
+        with self._mark_lock:
+            self.outbox.mark_delivered(seq, sink)
+            self._unmarked[sink].discard(seq)
 
     def _take_kick(self, name: str) -> bool:
         with self._wake:
