@@ -34,7 +34,15 @@ from emfall.decision import DecisionStage, PlanState, emergency_actions
 from emfall.inference import FallDetector
 from emfall.perception import PerceptionStage
 from emfall.perception.stage import mount_of
-from emfall.types import Action, FallEvent, RadarFrame, RobotState, StepResult, Track
+from emfall.types import (
+    POINT_DTYPE,
+    Action,
+    FallEvent,
+    RadarFrame,
+    RobotState,
+    StepResult,
+    Track,
+)
 
 __all__ = ["Pipeline"]
 
@@ -46,6 +54,8 @@ log = logging.getLogger(__name__)
 #: before perception sees it (a 1e30 coordinate would otherwise reach the clustering grid).
 MAX_ABS_COORDINATE_M = 100.0
 MAX_ABS_DOPPLER_MPS = 100.0
+#: The guard's limits for x, y, z, doppler (the first four fields of ``POINT_DTYPE``).
+_GUARD_LIMITS = np.array([MAX_ABS_COORDINATE_M] * 3 + [MAX_ABS_DOPPLER_MPS])
 
 
 class Pipeline:
@@ -123,16 +133,23 @@ class Pipeline:
         """``frame`` without points whose coordinates or Doppler are impossibly large
         (counted in ``health["bad_points"]``, logged once). NaN / inf are perception's."""
         pts = frame.points
-        if not pts.shape[0]:
+        n = pts.shape[0]
+        if not n:
             return frame
         with np.errstate(invalid="ignore"):  # NaN compares False: left to perception
-            huge = (
-                (np.abs(pts["x"]) > MAX_ABS_COORDINATE_M)
-                | (np.abs(pts["y"]) > MAX_ABS_COORDINATE_M)
-                | (np.abs(pts["z"]) > MAX_ABS_COORDINATE_M)
-                | (np.abs(pts["doppler"]) > MAX_ABS_DOPPLER_MPS)
-            )
-        if not huge.any():
+            if pts.flags.c_contiguous and pts.dtype == POINT_DTYPE:
+                # x, y, z, doppler are the first four float32 of each record: one (n, 4)
+                # view and one compare instead of four fields, four abs, four compares
+                xyzd = np.ndarray((n, 4), "<f4", pts, 0, (POINT_DTYPE.itemsize, 4))
+                huge = np.logical_or.reduce(np.abs(xyzd) > _GUARD_LIMITS, axis=1)
+            else:
+                huge = (
+                    (np.abs(pts["x"]) > MAX_ABS_COORDINATE_M)
+                    | (np.abs(pts["y"]) > MAX_ABS_COORDINATE_M)
+                    | (np.abs(pts["z"]) > MAX_ABS_COORDINATE_M)
+                    | (np.abs(pts["doppler"]) > MAX_ABS_DOPPLER_MPS)
+                )
+        if not np.count_nonzero(huge):
             return frame
         health = self.perception.health
         health.bad_points += int(huge.sum())

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Sequence
 
 import numpy as np
@@ -36,10 +37,16 @@ def event_id_of(event: FallEvent, prefix: str = "") -> str:
 
 
 def _finite(values: np.ndarray, n: int) -> tuple[float, ...]:
-    out = np.zeros(n)
-    v = np.asarray(values, dtype=np.float64).ravel()[:n]
-    out[: v.size] = np.where(np.isfinite(v), v, 0.0)
-    return tuple(float(x) for x in out)
+    """The first ``n`` values as floats, non-finite ones 0.0, zero-padded to ``n``.
+
+    Plain Python on the handful of values (numpy's per-call cost was most of a step's
+    decision time); the same floats as ``np.where(np.isfinite(v), v, 0.0)``.
+    """
+    v = np.asarray(values, dtype=np.float64).ravel()[:n].tolist()
+    out = [x if math.isfinite(x) else 0.0 for x in v]
+    if len(out) < n:
+        out += [0.0] * (n - len(out))
+    return tuple(out)
 
 
 def target_state(track: Track, config: DecisionConfig) -> TargetState:
@@ -60,26 +67,42 @@ def target_state(track: Track, config: DecisionConfig) -> TargetState:
     )
 
 
-def _robot_motion(robot_state: RobotState | None) -> tuple[np.ndarray, np.ndarray]:
+def _robot_motion(
+    robot_state: RobotState | None,
+) -> tuple[tuple[float, float], tuple[float, float]]:
     """Robot planar position and velocity in {W}; a fixed radar sits at the origin, still."""
     if robot_state is None:
-        return np.zeros(2), np.zeros(2)
+        return (0.0, 0.0), (0.0, 0.0)
     T = np.asarray(robot_state.T_WR, dtype=np.float64)
-    v_w = T[:2, :2] @ np.array([robot_state.vx, robot_state.vy], dtype=np.float64)
-    if not (np.all(np.isfinite(T[:2, 3])) and np.all(np.isfinite(v_w))):
-        return np.zeros(2), np.zeros(2)
-    return T[:2, 3].copy(), v_w
+    # the rotation as numpy applies it (the same float as before, whatever BLAS does)
+    vx, vy = (T[:2, :2] @ np.array([robot_state.vx, robot_state.vy], dtype=np.float64)).tolist()
+    x, y = float(T[0, 3]), float(T[1, 3])
+    isfinite = math.isfinite
+    if not (isfinite(x) and isfinite(y) and isfinite(vx) and isfinite(vy)):
+        return (0.0, 0.0), (0.0, 0.0)
+    return (x, y), (vx, vy)
 
 
 def _relative(
     target: TargetState, robot_state: RobotState | None
 ) -> tuple[float, tuple[float, float], float]:
-    robot_xy, robot_v = _robot_motion(robot_state)
-    d = np.array(target.position_m[:2]) - robot_xy
-    rel_v = np.array(target.velocity_mps[:2]) - robot_v
-    dist = float(np.hypot(d[0], d[1]))
-    closing = -float(d @ rel_v) / dist if dist > 1e-9 else 0.0
-    return dist, (float(rel_v[0]), float(rel_v[1])), closing
+    (rx, ry), (rvx, rvy) = _robot_motion(robot_state)
+    dx, dy = target.position_m[0] - rx, target.position_m[1] - ry
+    vx, vy = target.velocity_mps[0] - rvx, target.velocity_mps[1] - rvy
+    dist = float(np.hypot(dx, dy))  # libm's hypot, as before (math.hypot rounds its own way)
+    closing = -(dx * vx + dy * vy) / dist if dist > 1e-9 else 0.0
+    return dist, (vx, vy), closing
+
+
+def _nan_to_num(x: float) -> float:
+    """``np.nan_to_num`` of one float: NaN -> 0.0, +-inf -> +-the largest float."""
+    if x != x:
+        return 0.0
+    if x == math.inf:
+        return sys.float_info.max
+    if x == -math.inf:
+        return -sys.float_info.max
+    return x
 
 
 def _watched(tracks: Sequence[Track], plan: PlanState | None) -> Track | None:
@@ -92,7 +115,7 @@ def _watched(tracks: Sequence[Track], plan: PlanState | None) -> Track | None:
     humans = [t for t in live if t.is_human]
     if not humans:
         return None
-    return max(humans, key=lambda t: (float(np.nan_to_num(t.confidence)), -t.track_id))
+    return max(humans, key=lambda t: (_nan_to_num(float(t.confidence)), -t.track_id))
 
 
 def build_inputs(

@@ -81,20 +81,23 @@ class KDTreeDBSCAN:
         n = X.shape[0]
         diff = X[:, None, :] - X[None, :, :]
         adj = np.einsum("ijk,ijk->ij", diff, diff) <= self.eps * self.eps
-        core = adj.sum(axis=1) >= self.min_samples
+        # (the radar's 5-60 points: numpy's per-call cost dominates, so the cheapest
+        # spellings — count_nonzero, take, ufunc reduce, byte compares — are used)
+        core = np.count_nonzero(adj, axis=1) >= self.min_samples
         labels = np.full(n, -1, dtype=np.int64)
-        if not core.any():
-            return labels
         core_idx = np.flatnonzero(core)
-        cadj = adj[np.ix_(core_idx, core_idx)]
+        if not core_idx.shape[0]:
+            return labels
+        cadj = adj.take(core_idx, axis=0).take(core_idx, axis=1)
         # label propagation: every core takes the smallest index among its core neighbours
         # until nothing changes; converges to the minimum index of each component
         comp = np.arange(core_idx.shape[0])
         big = core_idx.shape[0]
+        minimum = np.minimum.reduce
         while True:
-            new = np.where(cadj, comp[None, :], big).min(axis=1)
+            new = minimum(np.where(cadj, comp[None, :], big), axis=1)
             new = new[new]  # pointer jumping halves the remaining path length
-            if np.array_equal(new, comp):
+            if new.tobytes() == comp.tobytes():
                 break
             comp = new
         return _finish(labels, adj, core, core_idx, comp)
@@ -153,18 +156,19 @@ def _finish(
     comp: I64,
 ) -> I64:
     """Number components by their lowest core index; attach border points."""
-    uniq = np.unique(comp)  # representatives are the lowest core positions, sorted
-    order = np.empty(core_idx.shape[0], dtype=np.int64)
-    order[uniq] = np.arange(uniq.shape[0])
+    # representatives are the lowest core positions: each is its own representative, and
+    # their running count numbers the clusters in that order (as np.unique would)
+    position = np.arange(core_idx.shape[0])
+    order = np.add.accumulate(comp == position) - 1
     core_cluster = order[comp]
     labels[core_idx] = core_cluster
     border = np.flatnonzero(~core)
     if border.shape[0]:
-        nb = adj[np.ix_(border, core_idx)]
-        has = nb.any(axis=1)
-        if has.any():
+        nb = adj.take(border, axis=0).take(core_idx, axis=1)
+        has = np.logical_or.reduce(nb, axis=1)
+        if np.count_nonzero(has):
             big = np.iinfo(np.int64).max
-            cand = np.where(nb[has], core_cluster[None, :], big).min(axis=1)
+            cand = np.minimum.reduce(np.where(nb[has], core_cluster[None, :], big), axis=1)
             labels[border[has]] = cand
     return labels
 
