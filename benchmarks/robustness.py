@@ -24,7 +24,8 @@ the same pooled over each axis, and overall.
 Prints one JSON object. The default run (18 mounts × 12 sequences × 4 variants) takes about
 8 minutes under ``nice`` on a shared 2-core machine; ``--quick`` is CI-sized (4 mounts × 5).
 
-Run: ``PYTHONPATH=src nice -n 10 python benchmarks/robustness.py [--quick] [--model M]``.
+Run: ``PYTHONPATH=src nice -n 10 python benchmarks/robustness.py [--quick] [--model M]
+[--config F]``.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from emfall.config import EmfallConfig, RuleConfig
+from emfall.config import EmfallConfig, RuleConfig, load_config
 from emfall.eval.robustness import (
     perceive,
     radar_config,
@@ -327,6 +328,7 @@ def main() -> None:
     ap.add_argument("--tilts", default=None, help="down-tilts (deg), default 0,8,15")
     ap.add_argument("--periods", default="0.055,0.1", help="frame periods (s)")
     ap.add_argument("--model", default="", help="model file (default: the shipped one)")
+    ap.add_argument("--config", default=None, help="a TOML config to start from (defaults)")
     args = ap.parse_args()
     heights = args.heights or ("1.2,2.2" if args.quick else "1.2,1.7,2.2")
     tilts = args.tilts or ("8" if args.quick else "0,8,15")
@@ -339,9 +341,10 @@ def main() -> None:
             (float(v) for v in args.periods.split(",")),
         )
     )
-    base = EmfallConfig()
+    base = load_config(args.config) if args.config else EmfallConfig()
     inf = base.inference
-    inf = dataclasses.replace(inf, mlp=dataclasses.replace(inf.mlp, model_path=args.model))
+    model = args.model or inf.mlp.model_path
+    inf = dataclasses.replace(inf, mlp=dataclasses.replace(inf.mlp, model_path=model))
     base = dataclasses.replace(base, inference=inf)
     started = time.perf_counter()
     items = perceive_sweep(
@@ -352,11 +355,12 @@ def main() -> None:
         seed=args.seed,
         log=lambda s: print(s, file=__import__("sys").stderr, flush=True),
     )
-    detector = FallDetector(inf, load_detector_models(args.model))
+    detector = FallDetector(inf, load_detector_models(model))
     outs = detect(items, detector)
     result = {
         "benchmark": "robustness",
-        "model": args.model or "shipped",
+        "model": model or "shipped",
+        "config": args.config or "",
         "seed": args.seed,
         "mounts": len(mounts),
         "falls_per_mount": falls,

@@ -658,6 +658,11 @@ class MlpConfig:
     augment_empty_max: float = 0.5
     #: Probability that a copy of a recording with frames under 80 ms keeps every other frame.
     augment_stride_share: float = 0.5
+    #: Floor images: each kept point of a copy also appears at its mirror height -z with a
+    #: probability drawn from [0, augment_mirror_max] per copy (points mode only). Real and
+    #: simulated clouds near the floor and metal furniture carry such floor-bounce points
+    #: (they widen l_z and pull h_avg down); 0 = off.
+    augment_mirror_max: float = 0.3
 
     def __post_init__(self) -> None:
         _in_range("label_delay_s", self.label_delay_s, 0.0, 5.0)
@@ -670,6 +675,7 @@ class MlpConfig:
         _in_range("augment_keep_min", self.augment_keep_min, 0.0, 1.0)
         _in_range("augment_empty_max", self.augment_empty_max, 0.0, 1.0)
         _in_range("augment_stride_share", self.augment_stride_share, 0.0, 1.0)
+        _in_range("augment_mirror_max", self.augment_mirror_max, 0.0, 1.0)
         _in_range("depth", self.depth, 2, 4)
         _in_range("hidden", self.hidden, 2, 1024)
         _in_range("learning_rate", self.learning_rate, 1e-6, 1.0)
@@ -782,8 +788,9 @@ class RuleConfig:
     #: z1's drop read where it happened (pre_fall_on_drop) counts only when H_avg itself
     #: shows a drop of at least this much (m): the drop led up to t_f without a pause (a
     #: kneel, a hold and a further descent to the floor is a lying down). 0 = off. Meant for
-    #: models whose drop episodes end at the impact (post_fall_negatives_s > 0).
-    drop_span_recent_m: float = 0.0
+    #: models whose drop episodes end at the impact (post_fall_negatives_s > 0), as the
+    #: shipped one (0.15 chosen on realistic quick seed 1: data/fall_mlp.md).
+    drop_span_recent_m: float = 0.15
     #: Field-of-view floor: a fixed radar with a half elevation field of view of
     #: ``[perception] elevation_fov_deg`` cannot report a point below
     #: z_edge(r) = H - r * tan(tilt + fov) at horizontal range r (calibration.md G: points

@@ -152,7 +152,7 @@ def test_augmented_copies_vary_heights_density_and_frame_rate() -> None:
     frames = person_tracks(fall_profile(8.0), 12.0, seed=2, points_per_frame=5)
     tracks = [trs[0] for _t, trs in frames]
     base = series_from_tracks(tracks)
-    mlp = MlpConfig()
+    mlp = MlpConfig(augment_mirror_max=0.0)
     rng = np.random.default_rng(5)
     scales, strided, kept = [], 0, []
     for _ in range(40):
@@ -170,6 +170,31 @@ def test_augmented_copies_vary_heights_density_and_frame_rate() -> None:
     again = augment_series(base, np.random.default_rng(5), mlp)[0]
     first = augment_series(base, np.random.default_rng(5), mlp)[0]
     np.testing.assert_array_equal(again.xyz, first.xyz)
+
+
+def test_augmented_copies_add_floor_images_of_kept_points() -> None:
+    frames = person_tracks(fall_profile(8.0), 12.0, seed=2, points_per_frame=5)
+    base = series_from_tracks([trs[0] for _t, trs in frames])
+    off = MlpConfig(augment_mirror_max=0.0, augment_stride_share=0.0)
+    on = dataclasses.replace(off, augment_mirror_max=1.0)
+    images = 0
+    for k in range(10):
+        plain = augment_series(base, np.random.default_rng(k), off)[0]
+        mirrored = augment_series(base, np.random.default_rng(k), on)[0]
+        np.testing.assert_array_equal(mirrored.t, plain.t)
+        for i in range(plain.t.shape[0]):
+            real = plain.xyz[plain.offsets[i] : plain.offsets[i + 1]]
+            got = mirrored.xyz[mirrored.offsets[i] : mirrored.offsets[i + 1]]
+            # the same kept points first, then floor images (x, y, -z) of some of them
+            np.testing.assert_array_equal(got[: real.shape[0]], real)
+            extra = got[real.shape[0] :]
+            images += extra.shape[0]
+            for x, y, z in extra:
+                assert np.any(np.all(real == (x, y, -z), axis=1))
+        # the track-only copies never get images
+        only = augment_series(base, np.random.default_rng(k), on, mirror=False)[0]
+        np.testing.assert_array_equal(only.xyz, plain.xyz)
+    assert images > 50
 
 
 def test_a_fallen_person_lying_still_gives_negatives_after_the_drop() -> None:

@@ -26,7 +26,10 @@ what the simulator drew:
   ``U(0, augment_empty_max)`` of the frames emptied (sparse 1-5 point clouds, the empty
   frames of 3D People Tracking after a fall);
 - with probability ``augment_stride_share``, a recording of frames shorter than 80 ms keeps
-  every other frame only (55 ms -> 110 ms, the 100 ms profiles).
+  every other frame only (55 ms -> 110 ms, the 100 ms profiles);
+- (points mode) each kept point also appears at its floor image ``(x, y, -z)`` with a
+  probability ``U(0, augment_mirror_max)``: the floor-bounce points a radar reports below the
+  floor near a person (they widen ``l_z`` and pull ``h_avg`` down).
 
 The features are recomputed on each copy exactly as the online detector would compute them.
 
@@ -108,10 +111,10 @@ class TrainingRows:
 
 
 def augment_series(
-    series: TrackSeries, rng: np.random.Generator, mlp: MlpConfig
+    series: TrackSeries, rng: np.random.Generator, mlp: MlpConfig, *, mirror: bool = True
 ) -> tuple[TrackSeries, NDArray[np.intp]]:
     """One altered copy of a track's life (module docstring) and the indices of the original
-    frames it keeps."""
+    frames it keeps (``mirror``: floor images may be added, points mode only)."""
     t = series.t
     n = t.shape[0]
     frames = np.arange(n)
@@ -137,10 +140,21 @@ def augment_series(
     frame_of = np.repeat(np.arange(frames.shape[0]), counts)
     emptied = rng.random(frames.shape[0]) < empty_share
     keep = (rng.random(xyz.shape[0]) < keep_p) & ~emptied[frame_of]
-    new_counts = np.bincount(frame_of[keep], minlength=frames.shape[0]).astype(np.int64)
+    kept, kept_frame = xyz[keep], frame_of[keep]
+    if mirror and mlp.augment_mirror_max > 0.0:
+        # floor images (x, y, -z) of a share of the kept points, in their own frames
+        share = rng.uniform(0.0, mlp.augment_mirror_max)
+        img = rng.random(kept.shape[0]) < share
+        images = kept[img].copy()
+        images[:, 2] = -images[:, 2]
+        kept = np.concatenate([kept, images])
+        kept_frame = np.concatenate([kept_frame, kept_frame[img]])
+        order = np.argsort(kept_frame, kind="stable")
+        kept, kept_frame = kept[order], kept_frame[order]
+    new_counts = np.bincount(kept_frame, minlength=frames.shape[0]).astype(np.int64)
     offsets = np.zeros(frames.shape[0] + 1, dtype=np.int64)
     np.cumsum(new_counts, out=offsets[1:])
-    return TrackSeries(t[frames].copy(), centre, offsets, xyz[keep]), frames
+    return TrackSeries(t[frames].copy(), centre, offsets, kept), frames
 
 
 def training_rows(
@@ -186,7 +200,7 @@ def training_rows(
                 if copy == 0:
                     series, frames = base, np.arange(base.t.shape[0])
                 else:
-                    series, frames = augment_series(base, rng, mlp)
+                    series, frames = augment_series(base, rng, mlp, mirror=mode == "points")
                 feats, age = extract_features(series, config.features)
                 standing = standing_series(
                     series.t, feats[:, 0], age == 0.0, rule.standing_window_s, rule.standing_min_m
