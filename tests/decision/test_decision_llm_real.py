@@ -156,3 +156,50 @@ def test_openai_compatible_endpoint_against_llama_cpp_server(llama_server: str) 
     assert action.cmd_vel == (0.45, 0.0, -0.12)
     assert policy.stats.calls == 1
     assert policy.stats.failed == 0  # the server answered; valid or not is the model's part
+
+
+@pytest.mark.slow
+def test_template_decoding_writes_the_compact_reply_in_fewer_passes_and_reuses_the_prefix(
+    gguf: Path,
+) -> None:
+    from emfall.decision.fastgen import TemplateDecoder
+    from emfall.decision.reply import (
+        COMPACT_REPLY_SCHEMA,
+        compact_system_prompt,
+        compact_user_prompt,
+        validate_compact_reply,
+    )
+
+    backend = LocalGGUFBackend()  # the shipped file: template decoding for compact replies
+    system = compact_system_prompt()
+    texts = []
+    for x in (FALL, MOVE, FALL):
+        texts.append(
+            backend.complete(system, compact_user_prompt(x, 0.2), COMPACT_REPLY_SCHEMA, 120.0)
+        )
+        stats = backend.last_decode
+        # the literals are appended, not sampled; decoding stops once the decision is named
+        assert stats.forced_tokens > 0
+        assert stats.forward_passes < stats.sampled_tokens + stats.forced_tokens
+    # after the first call the system turn (with its examples) is the KV cache's prefix
+    n_system = len(backend._llm.tokenize(system.encode(), add_bos=False))
+    assert stats.cached_tokens >= n_system
+    assert stats.prompt_tokens < 60
+    assert texts[0] == texts[2]  # greedy: the same prompt gives the same reply
+    # the reply is the compact JSON, key order and punctuation from the template
+    assert texts[0].startswith('{"id":3,"x":')
+    assert texts[0].endswith('"}')
+    reply = validate_compact_reply(texts[0], FALL, moving_speed_mps=0.2, tolerance=0.05)
+    assert reply.decision == "alert"
+    assert reply.track_id == 3
+    move = validate_compact_reply(texts[1], MOVE, moving_speed_mps=0.2, tolerance=0.05)
+    assert move.decision == "follow"
+    # a passed deadline stops before the first forward pass
+    decoder = TemplateDecoder(backend._llm)
+    with pytest.raises(TimeoutError):
+        decoder.decode(decoder.prompt_tokens(system, "x"), deadline=time.monotonic() - 1.0)
+    decoder.close()
+    # the grammar path (llama-cpp-python's create_chat_completion) reads the same reply
+    slow = LocalGGUFBackend(template_decoding=False)
+    text = slow.complete(system, compact_user_prompt(FALL, 0.2), COMPACT_REPLY_SCHEMA, 120.0)
+    assert parse_compact_reply(text).decision == reply.decision

@@ -117,6 +117,7 @@ class LocalGGUFBackend:
         max_tokens: int = 120,
         temperature: float = 0.0,
         seed: int = 0,
+        template_decoding: bool = True,
     ) -> None:
         #: The shipped SmolLM2-135M: ``[decision.llm] reply = "auto"`` asks it for the
         #: compact reply (``emfall.decision.reply``), which such a small model can write.
@@ -127,9 +128,16 @@ class LocalGGUFBackend:
         self.max_tokens = max_tokens
         self.temperature = temperature
         self.seed = seed
+        #: Greedy compact replies through :class:`emfall.decision.fastgen.TemplateDecoder`
+        #: (literals appended, not sampled; stops once the decision is named); ``False``:
+        #: llama-cpp-python's grammar-constrained ``create_chat_completion`` for every reply.
+        self.template_decoding = template_decoding and temperature == 0.0
         self._llm: Any = None
+        self._decoder: Any = None
         self._grammars: dict[str, Any] = {}
         self._lock = threading.Lock()
+        #: What the last template decode did (tokens, forward passes; ``DecodeStats``).
+        self.last_decode: Any = None
 
     def load(self) -> None:
         """Load the model now (otherwise on the first call)."""
@@ -184,6 +192,18 @@ class LocalGGUFBackend:
         deadline = time.monotonic() + timeout_s
         with self._lock:  # one llama.cpp context: calls are serialised
             self.load()
+            if self.template_decoding and schema == COMPACT_REPLY_SCHEMA:
+                if self._decoder is None:
+                    from emfall.decision.fastgen import TemplateDecoder
+
+                    self._decoder = TemplateDecoder(self._llm)
+                prompt = self._decoder.prompt_tokens(system, user)
+                try:
+                    return str(self._decoder.decode(prompt, deadline=deadline))
+                except TimeoutError:
+                    raise TimeoutError(f"generation passed its {timeout_s} s deadline") from None
+                finally:
+                    self.last_decode = self._decoder.last
             stream = self._llm.create_chat_completion(
                 messages=[
                     {"role": "system", "content": system},

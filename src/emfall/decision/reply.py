@@ -441,23 +441,39 @@ def compact_user_prompt(inp: DecisionInput, moving_speed_mps: float) -> str:
     return _SENTENCES[what].format(i=tid, x=float(xy[0]), y=float(xy[1]), v=speed)
 
 
+#: The example replies' messages: the input sentence's own words, then ": " and the decision
+#: word, which the decision that follows repeats (measured: a 135M model maps "...: follow."
+#: to "follow" far more reliably than "...; following." to it).
 _EXAMPLE_MESSAGES = {
-    "fall": ("alert", "Person {i} fell at ({x:.2f}, {y:.2f}) m; alerting the caregiver."),
-    "down": ("escalate", "Person {i} is still down at ({x:.2f}, {y:.2f}) m; escalating."),
-    "walking": ("follow", "Person {i} is walking at ({x:.2f}, {y:.2f}) m; following."),
-    "still": ("idle", "Person {i} is standing at ({x:.2f}, {y:.2f}) m; waiting."),
+    "fall": ("alert", "Person {i} has fallen at ({x:.2f}, {y:.2f}) m: alert the caregiver."),
+    "down": (
+        "escalate",
+        "Person {i} is still lying on the floor at ({x:.2f}, {y:.2f}) m: escalate.",
+    ),
+    "walking": ("follow", "Person {i} is walking at ({x:.2f}, {y:.2f}) m: follow."),
+    "still": ("idle", "Person {i} is standing still at ({x:.2f}, {y:.2f}) m: idle."),
 }
 
 #: The examples of the compact system turn: (situation, id, x, y, speed). Invented values.
+#: Their order and wording matter to a 135M model more than their content: it leans to the
+#: examples nearest the question and towards "alert". Measured on 20 saved fall + 20 move
+#: instances (seed 0) and 12 invented sentences (ids 0-4): the previous list (fall, walking,
+#: still, down, ..., ending on a lying person; messages "...; following.") followed 15 % of
+#: the walking people; this one (walking first and in every third place, three of each
+#: case, ids including 0, the tracker's first id) 100 %, and every fall. A person still
+#: lying is still answered "alert" (the rule's "escalate" stands).
 _EXAMPLES: tuple[tuple[str, int, float, float, float], ...] = (
-    ("fall", 2, 1.52, -0.70, 0.0),
     ("walking", 4, 3.10, 2.21, 0.85),
-    ("still", 3, 2.05, 0.37, 0.05),
+    ("fall", 2, 1.52, -0.70, 0.0),
     ("down", 1, 0.43, 1.90, 0.0),
-    ("walking", 5, -0.80, 1.15, 0.62),
-    ("fall", 6, 2.90, 3.40, 0.0),
+    ("still", 3, 2.05, 0.37, 0.05),
+    ("walking", 0, -0.80, 1.15, 0.62),
+    ("down", 6, 2.20, -1.05, 0.0),
+    ("fall", 0, 2.90, 3.40, 0.0),
     ("still", 7, 1.20, -1.60, 0.1),
-    ("down", 8, 3.30, 0.25, 0.0),
+    ("down", 5, 3.30, 0.25, 0.0),
+    ("walking", 6, 1.75, 2.60, 1.02),
+    ("fall", 3, 0.95, -1.30, 0.0),
 )
 
 
