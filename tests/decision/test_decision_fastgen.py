@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import logging
+
+import pytest
+
 from emfall.decision.fastgen import COMPACT_GBNF, COMPACT_TEMPLATE, Hole, _string_end
 from emfall.decision.reply import COMPACT_REPLY_SCHEMA
 
@@ -24,3 +28,36 @@ def test_template_holes_are_the_compact_schema_keys_in_order() -> None:
     literals = "".join(p for p in COMPACT_TEMPLATE if isinstance(p, str))
     assert literals == '{"id":,"x":,"y":,"message":"","decision":""}'
     assert "msg ::= char{1,70}" in COMPACT_GBNF
+
+
+class _ChatOnlyLlama:
+    """A stand-in ``llama_cpp.Llama`` with the public chat API only (no internals)."""
+
+    def __init__(self, reply: str) -> None:
+        self.reply = reply
+        self.calls = 0
+
+    def create_chat_completion(self, **kwargs: object) -> object:
+        self.calls += 1
+        return iter([{"choices": [{"delta": {"content": self.reply}}]}])
+
+
+def test_template_decoding_falls_back_to_chat_completion_when_internals_moved(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    pytest.importorskip("llama_cpp")
+    from emfall.decision.llm import LocalGGUFBackend
+
+    reply = '{"id":1,"x":1.0,"y":2.0,"message":"Person 1 fell: alert.","decision":"alert"}'
+    backend = LocalGGUFBackend()
+    fake = _ChatOnlyLlama(reply)
+    backend._llm = fake  # loaded: a newer llama-cpp-python whose internals the decoder lacks
+    with caplog.at_level(logging.WARNING, logger="emfall.decision.llm"):
+        out = backend.complete("system", "user", COMPACT_REPLY_SCHEMA, timeout_s=5.0)
+        again = backend.complete("system", "user", COMPACT_REPLY_SCHEMA, timeout_s=5.0)
+    assert out == reply
+    assert again == reply
+    assert fake.calls == 2
+    assert backend.template_decoding is False
+    warned = [r for r in caplog.records if "template decoding unavailable" in r.getMessage()]
+    assert len(warned) == 1  # said once, then the chat path is used directly

@@ -18,6 +18,7 @@ thread through :class:`emfall.decision.advisor.LLMAdvisor` instead.
 from __future__ import annotations
 
 import json
+import logging
 import os
 import threading
 import time
@@ -44,6 +45,8 @@ from emfall.decision.rule import RulePolicy
 from emfall.decision.state import DecisionInput
 from emfall.errors import EmfallError
 from emfall.types import Action
+
+log = logging.getLogger(__name__)
 
 __all__ = [
     "BackendError",
@@ -188,22 +191,47 @@ class LocalGGUFBackend:
             self._grammars[key] = LlamaGrammar.from_string("\n".join(rules), verbose=False)
         return self._grammars[key]
 
+    def _template_decoder(self) -> Any:
+        """The template decoder (built once), or None when it is off or cannot run here."""
+        if not self.template_decoding:
+            return None
+        if self._decoder is None:
+            from emfall.decision.fastgen import TemplateDecoder
+
+            try:
+                self._decoder = TemplateDecoder(self._llm)
+            except (AttributeError, TypeError) as exc:
+                self._no_template_decoding(exc)
+                return None
+        return self._decoder
+
+    def _no_template_decoding(self, exc: Exception) -> None:
+        """Template decoding reads llama-cpp-python internals (0.3.3x): if they moved, say so
+        once and use the grammar-constrained chat completion from then on."""
+        log.warning(
+            "template decoding unavailable with this llama-cpp-python (%s: %s); using "
+            "grammar-constrained chat completion instead",
+            type(exc).__name__,
+            exc,
+        )
+        self.template_decoding = False
+        self._decoder = None
+
     def complete(self, system: str, user: str, schema: dict[str, Any], timeout_s: float) -> str:
         deadline = time.monotonic() + timeout_s
         with self._lock:  # one llama.cpp context: calls are serialised
             self.load()
-            if self.template_decoding and schema == COMPACT_REPLY_SCHEMA:
-                if self._decoder is None:
-                    from emfall.decision.fastgen import TemplateDecoder
-
-                    self._decoder = TemplateDecoder(self._llm)
-                prompt = self._decoder.prompt_tokens(system, user)
+            decoder = self._template_decoder() if schema == COMPACT_REPLY_SCHEMA else None
+            if decoder is not None:
                 try:
-                    return str(self._decoder.decode(prompt, deadline=deadline))
+                    prompt = decoder.prompt_tokens(system, user)
+                    return str(decoder.decode(prompt, deadline=deadline))
                 except TimeoutError:
                     raise TimeoutError(f"generation passed its {timeout_s} s deadline") from None
+                except (AttributeError, TypeError) as exc:  # llama-cpp-python internals moved
+                    self._no_template_decoding(exc)
                 finally:
-                    self.last_decode = self._decoder.last
+                    self.last_decode = decoder.last
             stream = self._llm.create_chat_completion(
                 messages=[
                     {"role": "system", "content": system},
