@@ -789,8 +789,8 @@ class RuleConfig:
     #: shows a drop of at least this much (m): the drop led up to t_f without a pause (a
     #: kneel, a hold and a further descent to the floor is a lying down). 0 = off. Meant for
     #: models whose drop episodes end at the impact (post_fall_negatives_s > 0), as the
-    #: shipped one (0.15 chosen on realistic quick seed 1: data/fall_mlp.md).
-    drop_span_recent_m: float = 0.15
+    #: session-6 candidate (0.15 chosen on realistic quick seed 1: data/fall_mlp.md).
+    drop_span_recent_m: float = 0.0
     #: Field-of-view floor: a fixed radar with a half elevation field of view of
     #: ``[perception] elevation_fov_deg`` cannot report a point below
     #: z_edge(r) = H - r * tan(tilt + fov) at horizontal range r (calibration.md G: points
