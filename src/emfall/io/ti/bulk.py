@@ -516,51 +516,10 @@ def _build(
     slot stores inlined: a Python call per frame costs as much as half the stores).
 
     The arrays are read-only already and of the contract dtypes. A column that is the same
-    in every frame comes as ``itertools.repeat(value)``; when the eight columns a people-
-    tracking stream does not vary (platform, version, profiles, stats, temperature,
-    sub-frame, unknown TLVs) all are, they are stored from locals and only the other nine
-    are zipped (about 390 instructions a frame fewer than zipping all 17, valgrind).
+    in every frame comes as ``itertools.repeat(value)``.
     """
     frames: list[Any] = [_RadarFrameSlots() for _ in frame_number]
     cls = RadarFrame
-    rare: tuple[Iterable[Any], ...] = (platform, version, range_profile, noise_profile)
-    rare += (stats, temperature, subframe_number, unknown_tlvs)
-    if all(type(column) is repeat for column in rare):
-        # ``repeat(x)``'s only element without consuming anything a caller could see
-        plat, ver, rp, npf, st, temp, sub, unknown = (next(iter(column)) for column in rare)
-        for frame, number, stamp, pts, trk, hgt, pres, index, types, cycles in zip(
-            frames,
-            frame_number,
-            stamps,
-            points,
-            tracks,
-            heights,
-            presence,
-            target_index,
-            tlv_types,
-            time_cpu_cycles,
-            strict=False,  # the constant columns are endless repeats
-        ):
-            frame.frame_number = number
-            frame.timestamp_s = stamp
-            frame.points = pts
-            frame.tracks = trk
-            frame.heights = hgt
-            frame.presence = pres
-            frame.frame_period_s = frame_period_s
-            frame.target_index = index
-            frame.platform = plat
-            frame.version = ver
-            frame.tlv_types = types
-            frame.range_profile = rp
-            frame.noise_profile = npf
-            frame.stats = st
-            frame.temperature = temp
-            frame.time_cpu_cycles = cycles
-            frame.subframe_number = sub
-            frame.unknown_tlvs = unknown
-            frame.__class__ = cls
-        return frames
     for (
         frame,
         number,
